@@ -1,0 +1,28 @@
+# fem_cell: the two commands of the README, and a few helpers.
+#   make demo   -- the circle scene, default method; writes out_demo/ and a PNG
+#   make test   -- the test suite (the default tier, < 10 min on 2 cores)
+# Each first runs .ci/setup.sh, which installs whatever is missing and is a
+# no-op (a second or two) when everything is in place.
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+PYTEST_ARGS ?=
+
+.PHONY: setup demo test test-slow bench clean
+
+setup:
+	@bash .ci/setup.sh
+
+demo: setup
+	$(BIN)/fem-cell run demos/scenes/circle.toml --out out_demo
+
+test: setup
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+test-slow: setup
+	$(BIN)/python -m pytest -m slow $(PYTEST_ARGS)
+
+bench: setup
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+clean:
+	rm -rf build out_* .pytest_cache

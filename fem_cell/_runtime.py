@@ -1,0 +1,39 @@
+"""Runtime settings that every fem_cell process needs, set once, here.
+
+Imported first by ``fem_cell/__init__.py``:
+
+* ``OMP_NUM_THREADS=1``: MUMPS (the LU solver behind the Newton steps) runs
+  faster single-threaded on this 2-core machine, and numpy's BLAS must not
+  oversubscribe the cores either.
+* The FFCx/DOLFINx JIT cache lives in the project's ignored ``build/jit``
+  (or ``$FEM_CELL_CACHE``) so that tests and CI do not write into ``~``.
+* The form compiler's INFO chatter is silenced (logging at WARNING).
+
+VTK (pyvista) must be imported before DOLFINx when both are used in one
+process: the other order made every render abort with ``std::bad_alloc``.
+:func:`fem_cell.fenics.import_dolfinx` takes care of that order.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+_REPO = Path(__file__).resolve().parent.parent
+
+
+def cache_dir() -> Path:
+    """Folder for JIT-compiled forms and numba caches."""
+    env = os.environ.get("FEM_CELL_CACHE")
+    if env:
+        return Path(env)
+    if (_REPO / "pyproject.toml").exists() and os.access(_REPO, os.W_OK):
+        return _REPO / "build" / "jit"
+    return Path.home() / ".cache" / "fem_cell" / "jit"
+
+
+for _name in ("FFCX", "ffcx", "UFL", "ufl", "dolfinx"):
+    logging.getLogger(_name).setLevel(logging.WARNING)

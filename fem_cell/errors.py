@@ -1,0 +1,30 @@
+"""Exceptions that end a run with one clear message (the CLI maps them to exit codes)."""
+
+from __future__ import annotations
+
+
+class FemCellError(Exception):
+    """Base class: a problem the user can act on; the CLI prints it without a traceback."""
+
+    exit_code = 1
+
+
+class SceneError(FemCellError):
+    """The scene file (or a ``--set`` override) is invalid. Exit code 2."""
+
+    exit_code = 2
+
+
+class SolverFailure(FemCellError):
+    """A run stopped: blow-up, Newton failure, topology change, cell left the grid.
+
+    The message says what happened, at which time, and how to resume or
+    change the scene; every output written so far is kept. Exit code 3.
+    """
+
+    exit_code = 3
+
+    def __init__(self, message: str, t: float | None = None, step: int | None = None):
+        super().__init__(message)
+        self.t = t
+        self.step = step

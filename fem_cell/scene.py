@@ -1,0 +1,467 @@
+"""Scene files: one TOML file describes one run.
+
+A scene has the sections ``[model]``, ``[shape]``, ``[grid]``, ``[time]``,
+``[method]`` (with ``[method.fe]`` and ``[method.fd]``) and ``[output]``;
+every key has a default, the paper's section 3 settings, so an empty file
+is the paper's circle. :data:`SCHEMA` is the single list of keys, types,
+bounds and defaults; ``fem-cell check`` prints the resolved scene.
+
+Every problem with a scene raises :class:`~fem_cell.errors.SceneError` with
+one line naming the file, the key (or the polygon file and line) and what is
+allowed; the CLI prints it and exits with code 2.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .errors import SceneError
+from .model import FLUX_FORMS, TERMS, ModelParams
+from .shapes import SHAPE_KINDS, PolygonFileError, read_polygon_file, shape_polygon
+
+__all__ = ["SCHEMA", "Scene", "load_scene", "scene_from_dict", "parse_override", "to_toml"]
+
+PAPER_H = 1.0 / 30.0
+PAPER_B0 = 20.0
+#: The paper's end time: 50000 steps of dt = h^2/(5 b0) at h = 1/30.
+PAPER_T = 50000 * PAPER_H**2 / (5 * PAPER_B0)
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scene key: its type, default, and the constraint on its value."""
+
+    kind: str  # "float", "int", "bool", "str", "floats", "strs", "path"
+    default: Any
+    doc: str
+    choices: tuple | None = None
+    length: int | None = None  # for list kinds
+    check: Callable[[Any], bool] | None = None
+    allowed: str = ""  # human description of `check`
+    optional: bool = False  # default None means "chosen by the method / derived"
+
+
+def _pos(x) -> bool:
+    return x > 0
+
+
+def _nonneg(x) -> bool:
+    return x >= 0
+
+
+POSITIVE = dict(check=_pos, allowed="a number > 0")
+NONNEG = dict(check=_nonneg, allowed="a number >= 0")
+
+#: Every key of a scene, by section. Nested sections are written "method.fe".
+SCHEMA: dict[str, dict[str, Key]] = {
+    "model": {
+        "b0": Key("float", PAPER_B0, "actin density on the boundary and at t = 0", **POSITIVE),
+        "beta": Key("float", 5.0, "protrusion strength (front speed 2 beta/s0^2)", **POSITIVE),
+        "Vd": Key("float", None, "rear retraction speed; default 2 beta/pi^2", optional=True, **POSITIVE),
+        "C2": Key("float", 1.0, "curvature coefficient of V_n", **NONNEG),
+        "gamma": Key("float", 1.0, "depolymerisation rate", **NONNEG),
+        "terms": Key("strs", list(TERMS), "terms of V_n that are on", choices=TERMS),
+        "flux_form": Key(
+            "str", "half", "'half': Laplacian(b^2/2) of (2.3); 'full': Laplacian(b^2) of (4.1)",
+            choices=tuple(FLUX_FORMS),
+        ),
+    },
+    "shape": {
+        "kind": Key("str", "circle", "initial shape", choices=SHAPE_KINDS),
+        "center": Key(
+            "floats", None, "centre (circle, ellipse; default (0,0)) or offset (peanut, petal; default "
+            "(1.5,1.5) as printed); for a polygon, where its centroid is moved (default: not moved)",
+            length=2, optional=True,
+        ),
+        "radius": Key("float", 0.5, "circle radius", **POSITIVE),
+        "a": Key("float", 0.4, "ellipse semi-axis along x", **POSITIVE),
+        "b": Key("float", 0.7, "ellipse semi-axis along y", **POSITIVE),
+        "file": Key("path", None, "polygon file, 'x, y' per line, first point repeated at the end", optional=True),
+        "n_points": Key("int", 2000, "points sampled on a parametric shape", check=lambda n: n >= 16,
+                        allowed="an integer >= 16"),
+    },
+    "grid": {
+        "extent": Key("floats", [-1.5, 4.5, -1.5, 1.5], "background grid [xmin, xmax, ymin, ymax]", length=4),
+        "h": Key("float", PAPER_H, "grid spacing (paper: 1/30, 180 x 90 cells over 6 x 3)", **POSITIVE),
+        "follow": Key("bool", False, "shift the grid by whole cells to keep the cell centred"),
+    },
+    "time": {
+        "T": Key("float", PAPER_T, "end time (paper: 50000 steps of h^2/(5 b0) = 0.5556)", **POSITIVE),
+        "dt": Key("float", None, "time step; default: each method picks a stable one", optional=True, **POSITIVE),
+    },
+    "method": {
+        "name": Key("str", "fe", "solver: 'fe' (finite elements) or 'fd' (the paper's finite differences)",
+                    choices=("fe", "fd")),
+    },
+    "method.fe": {
+        "mesh_size": Key("float", 0.05, "target triangle size of the cell mesh", **POSITIVE),
+        "degree": Key("int", 1, "Lagrange degree of b", choices=(1, 2)),
+        "curved": Key("bool", False, "order-2 (curved) boundary cells; for degree 2"),
+        "time_scheme": Key("str", "bdf1", "b time stepping: 'bdf1' (backward Euler) or 'bdf2'",
+                           choices=("bdf1", "bdf2")),
+        "curvature": Key("str", "semi-implicit", "curvature term of the level set", choices=("semi-implicit",
+                                                                                                "explicit")),
+        "cfl": Key("float", 0.5, "advective CFL number of the level set", check=lambda c: 0 < c <= 1,
+                   allowed="a number in (0, 1]"),
+        "reinit_every": Key("int", 10, "reinitialise psi every J steps", check=lambda n: n >= 1,
+                            allowed="an integer >= 1"),
+        "newton_rtol": Key("float", 1e-10, "Newton relative tolerance", **POSITIVE),
+        "newton_max_it": Key("int", 25, "Newton iterations before dt is halved", check=lambda n: n >= 1,
+                             allowed="an integer >= 1"),
+    },
+    "method.fd": {
+        "reinit_every": Key("int", 100, "reinitialise psi every J steps (paper: 100)", check=lambda n: n >= 1,
+                            allowed="an integer >= 1"),
+        "reinit_band": Key("float", 50.0, "half-width alpha of the reinitialisation band, in grid cells "
+                           "(paper: alpha = 50)", **POSITIVE),
+        "velocity_lag": Key("int", 100, "velocity from centroid differences over this many steps (paper: 100)",
+                            check=lambda n: n >= 1, allowed="an integer >= 1"),
+    },
+    "output": {
+        "dir": Key("str", "out", "output folder (relative to the working directory); --out overrides"),
+        "every": Key("float", None, "time between field outputs; default T/10", optional=True, **POSITIVE),
+        "fields": Key("bool", True, "write VTK/XDMF fields for ParaView"),
+        "plots": Key("bool", True, "write PNG plots"),
+    },
+}
+
+#: Default centres of the parametric shapes (the paper prints 1.5 into the peanut and petal).
+DEFAULT_CENTER = {"circle": (0.0, 0.0), "ellipse": (0.0, 0.0), "peanut": (1.5, 1.5), "petal": (1.5, 1.5)}
+
+#: Cells of margin a shape must keep from the grid edge (ENO stencil + a band).
+FIT_MARGIN_CELLS = 3
+
+
+def _where(source: str, key: str) -> str:
+    return f"{source}: {key}"
+
+
+def _typename(v: Any) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+            dict: "a table"}.get(type(v), type(v).__name__)
+
+
+def _coerce(source: str, dotted: str, key: Key, value: Any) -> Any:
+    """Check one value against its key and return it normalised."""
+    where = _where(source, dotted)
+
+    def fail(what: str) -> None:
+        raise SceneError(f"{where} = {value!r}: {what}")
+
+    if key.kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail(f"expected a number, got {_typename(value)}")
+        value = float(value)
+        if not math.isfinite(value):
+            fail("must be finite")
+    elif key.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail(f"expected an integer, got {_typename(value)}")
+    elif key.kind == "bool":
+        if not isinstance(value, bool):
+            fail(f"expected true or false, got {_typename(value)}")
+    elif key.kind in ("str", "path"):
+        if not isinstance(value, str):
+            fail(f"expected a string, got {_typename(value)}")
+    elif key.kind == "floats":
+        if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+            fail(f"expected a list of {key.length} numbers")
+        if key.length is not None and len(value) != key.length:
+            fail(f"expected a list of {key.length} numbers, got {len(value)}")
+        value = [float(v) for v in value]
+        if not all(math.isfinite(v) for v in value):
+            fail("numbers must be finite")
+    elif key.kind == "strs":
+        if not isinstance(value, list) or any(not isinstance(v, str) for v in value):
+            fail("expected a list of strings")
+        bad = [v for v in value if key.choices and v not in key.choices]
+        if bad:
+            fail(f"unknown entry {bad[0]!r}; allowed: {', '.join(map(repr, key.choices))}")
+        if len(set(value)) != len(value):
+            fail("entries must not repeat")
+        return list(value)
+    if key.choices is not None and key.kind != "strs" and value not in key.choices:
+        fail(f"allowed: {', '.join(map(repr, key.choices))}")
+    if key.check is not None and not key.check(value):
+        fail(f"must be {key.allowed}")
+    return value
+
+
+def _unknown(source: str, section: str, name: str) -> SceneError:
+    allowed = list(SCHEMA[section]) if section in SCHEMA else []
+    sub = [s.split(".", 1)[1] for s in SCHEMA if s.startswith(section + ".")] if section else []
+    candidates = allowed + sub
+    hint = difflib.get_close_matches(name, candidates, n=1)
+    dotted = f"{section}.{name}" if section else name
+    did = f"; did you mean '{hint[0]}'?" if hint else ""
+    what = "keys" if section else "sections"
+    listing = ", ".join(candidates) if section else ", ".join(s for s in SCHEMA if "." not in s)
+    return SceneError(f"{source}: unknown key '{dotted}'{did} (allowed {what}"
+                      f"{' in [' + section + ']' if section else ''}: {listing})")
+
+
+def _resolve(raw: dict, source: str) -> dict[str, dict[str, Any]]:
+    """Fill defaults, check every key, return ``{section: {key: value}}``."""
+    out: dict[str, dict[str, Any]] = {sec: {} for sec in SCHEMA}
+    for top, table in raw.items():
+        if top not in SCHEMA:
+            raise _unknown(source, "", top)
+        if not isinstance(table, dict):
+            raise SceneError(f"{source}: '{top}' must be a table [{top}], got {_typename(table)}")
+        for name, value in table.items():
+            if isinstance(value, dict) and f"{top}.{name}" in SCHEMA:
+                for sub, v in value.items():
+                    if sub not in SCHEMA[f"{top}.{name}"]:
+                        raise _unknown(source, f"{top}.{name}", sub)
+                    out[f"{top}.{name}"][sub] = _coerce(source, f"{top}.{name}.{sub}",
+                                                        SCHEMA[f"{top}.{name}"][sub], v)
+                continue
+            if name not in SCHEMA[top]:
+                raise _unknown(source, top, name)
+            out[top][name] = _coerce(source, f"{top}.{name}", SCHEMA[top][name], value)
+    for sec, keys in SCHEMA.items():
+        for name, key in keys.items():
+            out[sec].setdefault(name, copy.deepcopy(key.default))
+    return out
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene: the resolved key values plus the objects built from them.
+
+    Attributes
+    ----------
+    values : dict
+        ``{section: {key: value}}`` with every default filled in and
+        derived defaults (``Vd``, ``center``, ``output.every``) resolved.
+    params : ModelParams
+        The model parameters.
+    polygon : numpy.ndarray
+        The initial boundary, ``(N, 2)``, counter-clockwise, not repeated.
+    source : str
+        Where the scene came from (file path or ``"<dict>"``).
+    """
+
+    values: dict
+    params: ModelParams
+    polygon: np.ndarray
+    source: str
+
+    def __getitem__(self, dotted: str) -> Any:
+        """``scene["grid.h"]``, ``scene["method.fe.degree"]``."""
+        sec, _, name = dotted.rpartition(".")
+        return self.values[sec][name]
+
+    @property
+    def method(self) -> str:
+        return self.values["method"]["name"]
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        return tuple(self.values["grid"]["extent"])  # type: ignore[return-value]
+
+    @property
+    def h(self) -> float:
+        return self.values["grid"]["h"]
+
+    @property
+    def T(self) -> float:
+        return self.values["time"]["T"]
+
+    @property
+    def dt(self) -> float | None:
+        return self.values["time"]["dt"]
+
+    def grid_shape(self) -> tuple[int, int]:
+        """Number of grid *nodes* ``(nx, ny)``: ``width/h + 1`` by ``height/h + 1``."""
+        x0, x1, y0, y1 = self.extent
+        return round((x1 - x0) / self.h) + 1, round((y1 - y0) / self.h) + 1
+
+    def with_changes(self, **dotted: Any) -> "Scene":
+        """A new validated scene with some keys changed: ``scene.with_changes(**{"grid.h": 0.05})``."""
+        raw = copy.deepcopy(self.values)
+        for k, v in dotted.items():
+            sec, _, name = k.rpartition(".")
+            raw.setdefault(sec, {})[name] = v
+        return scene_from_dict(_nest(raw), source=self.source)
+
+    def to_dict(self) -> dict:
+        """Nested plain dict (TOML/JSON-ready) of the resolved scene."""
+        return _nest(copy.deepcopy(self.values))
+
+
+def _nest(flat: dict[str, dict[str, Any]]) -> dict:
+    """``{"method.fe": {...}}`` -> ``{"method": {"fe": {...}}}``, dropping None values."""
+    out: dict = {}
+    for sec, table in flat.items():
+        node = out
+        for part in sec.split("."):
+            node = node.setdefault(part, {})
+        node.update({k: v for k, v in table.items() if v is not None})
+    return out
+
+
+def scene_from_dict(raw: dict, source: str = "<dict>", base_dir: Path | None = None) -> Scene:
+    """Validate a nested dict (as read from TOML) and build a :class:`Scene`.
+
+    Parameters
+    ----------
+    raw : dict
+        The TOML content.
+    source : str
+        Name used in error messages.
+    base_dir : pathlib.Path, optional
+        Folder that relative polygon file paths are taken from (the scene
+        file's folder); default the working directory.
+    """
+    values = _resolve(raw, source)
+    model, shape, grid, time_ = values["model"], values["shape"], values["grid"], values["time"]
+
+    if model["Vd"] is None:
+        model["Vd"] = 2.0 * model["beta"] / math.pi**2
+    params = ModelParams(b0=model["b0"], beta=model["beta"], Vd=model["Vd"], C2=model["C2"],
+                         gamma=model["gamma"], terms=tuple(model["terms"]), flux_form=model["flux_form"])
+
+    x0, x1, y0, y1 = grid["extent"]
+    if not (x1 > x0 and y1 > y0):
+        raise SceneError(f"{source}: grid.extent = {grid['extent']}: must be [xmin, xmax, ymin, ymax] "
+                         "with xmax > xmin and ymax > ymin")
+    h = grid["h"]
+    for axis, width in (("x", x1 - x0), ("y", y1 - y0)):
+        n = width / h
+        if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 8:
+            raise SceneError(f"{source}: grid.h = {h!r}: must divide the {axis}-width {width:g} of grid.extent "
+                             f"into a whole number (>= 8) of cells (width/h = {n:.6g}); try h = {width:g}/N")
+
+    kind = shape["kind"]
+    if kind == "polygon":
+        if shape["file"] is None:
+            raise SceneError(f"{source}: shape.file: required when shape.kind = 'polygon' "
+                             "(a text file of 'x, y' lines, first point repeated at the end)")
+        path = Path(shape["file"])
+        if not path.is_absolute():
+            path = (base_dir or Path.cwd()) / path
+        try:
+            poly = read_polygon_file(path)
+        except PolygonFileError as exc:
+            raise SceneError(f"{source}: shape.file: {exc}") from None
+        if shape["center"] is not None:
+            from .shapes import polygon_centroid
+
+            poly = poly + (np.asarray(shape["center"]) - polygon_centroid(poly))
+        shape["file"] = str(path)
+    else:
+        if shape["center"] is None:
+            shape["center"] = list(DEFAULT_CENTER[kind])
+        poly = shape_polygon(kind, tuple(shape["center"]), n=shape["n_points"],
+                             radius=shape["radius"], a=shape["a"], b=shape["b"])
+
+    margin = FIT_MARGIN_CELLS * h
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    if lo[0] < x0 + margin or hi[0] > x1 - margin or lo[1] < y0 + margin or hi[1] > y1 - margin:
+        raise SceneError(
+            f"{source}: shape: the {kind} spans x in [{lo[0]:.4g}, {hi[0]:.4g}], y in [{lo[1]:.4g}, {hi[1]:.4g}], "
+            f"which does not fit inside grid.extent = {grid['extent']} with a margin of {FIT_MARGIN_CELLS} cells "
+            f"({margin:.4g}); enlarge grid.extent or move shape.center"
+        )
+
+    if time_["dt"] is not None and time_["dt"] > time_["T"]:
+        raise SceneError(f"{source}: time.dt = {time_['dt']!r}: must not exceed time.T = {time_['T']!r}")
+    if values["output"]["every"] is None:
+        values["output"]["every"] = time_["T"] / 10.0
+    if values["method.fe"]["curved"] and values["method.fe"]["degree"] < 2:
+        raise SceneError(f"{source}: method.fe.curved = true: needs method.fe.degree = 2 (got 1)")
+    return Scene(values=values, params=params, polygon=poly, source=source)
+
+
+def load_scene(path: str | Path | None = None, overrides: list[str] | None = None) -> Scene:
+    """Read, override and validate a scene file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        The TOML file; ``None`` gives the defaults (the paper's circle).
+    overrides : list of str, optional
+        ``"section.key=value"`` strings (the CLI's ``--set``); the value is
+        read as a TOML value (``0.05``, ``true``, ``[1, 2]``, ``"fd"``), or
+        as a bare string if it is not one.
+    """
+    raw: dict = {}
+    source = "<defaults>"
+    base = None
+    if path is not None:
+        p = Path(path)
+        source = str(p)
+        if not p.is_file():
+            raise SceneError(f"{source}: scene file not found")
+        try:
+            raw = tomllib.loads(p.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"{source}: not valid TOML: {exc}") from None
+        except UnicodeDecodeError:
+            raise SceneError(f"{source}: not a text (UTF-8) file") from None
+        base = p.parent
+    for item in overrides or []:
+        dotted, value = parse_override(item)
+        parts = dotted.split(".")
+        node = raw
+        for part in parts[:-1]:
+            nxt = node.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise SceneError(f"--set {item}: '{part}' is not a section")
+            node = nxt
+        node[parts[-1]] = value
+    return scene_from_dict(raw, source=source if not overrides else f"{source} (with --set)", base_dir=base)
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split ``"grid.h=0.05"`` into ``("grid.h", 0.05)``; the value is parsed as TOML."""
+    if "=" not in item:
+        raise SceneError(f"--set {item!r}: expected section.key=value, e.g. --set grid.h=0.05")
+    key, _, text = item.partition("=")
+    key = key.strip()
+    if not key or "." not in key or any(not p for p in key.split(".")):
+        raise SceneError(f"--set {item!r}: expected section.key=value, e.g. --set grid.h=0.05")
+    try:
+        value = tomllib.loads(f"v = {text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text.strip()
+    return key, value
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(type(v))
+
+
+def to_toml(scene: Scene, comments: bool = True) -> str:
+    """The resolved scene as TOML (what ``fem-cell check`` prints); round-trips through :func:`load_scene`."""
+    lines = [f"# resolved scene from {scene.source}"]
+    for sec, keys in SCHEMA.items():
+        lines.append("")
+        lines.append(f"[{sec}]")
+        for name, key in keys.items():
+            v = scene.values[sec][name]
+            if v is None:
+                lines.append(f"# {name} = (unset: {key.doc})")
+                continue
+            text = f"{name} = {_toml_value(v)}"
+            if comments:
+                text = f"{text:<44} # {key.doc}"
+            lines.append(text)
+    return "\n".join(lines) + "\n"
