@@ -7,6 +7,7 @@ Imported first by ``fem_cell/__init__.py``:
   oversubscribe the cores either.
 * The FFCx/DOLFINx JIT cache lives in the project's ignored ``build/jit``
   (or ``$FEM_CELL_CACHE``) so that tests and CI do not write into ``~``.
+* numba's compiled kernels are cached in ``build/numba``.
 * The form compiler's INFO chatter is silenced (logging at WARNING).
 
 VTK (pyvista) must be imported before DOLFINx when both are used in one
@@ -34,6 +35,9 @@ def cache_dir() -> Path:
         return _REPO / "build" / "jit"
     return Path.home() / ".cache" / "fem_cell" / "jit"
 
+
+# numba's on-disk cache of compiled kernels (cache=True), beside the JIT cache.
+os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_dir().parent / "numba"))
 
 for _name in ("FFCX", "ffcx", "UFL", "ufl", "dolfinx"):
     logging.getLogger(_name).setLevel(logging.WARNING)
