@@ -196,14 +196,15 @@ def _coerce(source: str, dotted: str, key: Key, value: Any) -> Any:
 
 
 def _unknown(source: str, section: str, name: str) -> SceneError:
-    allowed = list(SCHEMA[section]) if section in SCHEMA else []
-    sub = [s.split(".", 1)[1] for s in SCHEMA if s.startswith(section + ".")] if section else []
-    candidates = allowed + sub
+    if section:
+        candidates = list(SCHEMA[section]) + [s.split(".", 1)[1] for s in SCHEMA if s.startswith(section + ".")]
+    else:
+        candidates = [s for s in SCHEMA if "." not in s]
     hint = difflib.get_close_matches(name, candidates, n=1)
     dotted = f"{section}.{name}" if section else name
     did = f"; did you mean '{hint[0]}'?" if hint else ""
     what = "keys" if section else "sections"
-    listing = ", ".join(candidates) if section else ", ".join(s for s in SCHEMA if "." not in s)
+    listing = ", ".join(candidates)
     return SceneError(f"{source}: unknown key '{dotted}'{did} (allowed {what}"
                       f"{' in [' + section + ']' if section else ''}: {listing})")
 

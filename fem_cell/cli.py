@@ -1,0 +1,192 @@
+"""The ``fem-cell`` command.
+
+::
+
+    fem-cell check SCENE [--set key=value ...]        validate and print the resolved scene
+    fem-cell run SCENE [--method fe|fd] [--out DIR] [--set key=value ...] [--resume DIR]
+    fem-cell traveling [SCENE] [--mode paper|fixed-point] [--out DIR]
+    fem-cell study NAME SCENE [--quick] [--out DIR]
+
+Exit codes: 0 success, 2 bad input (scene, options), 3 a run stopped
+(blow-up, Newton failure, cell left the grid; outputs kept), 1 anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import logging
+import sys
+from pathlib import Path
+from typing import Callable, Sequence
+
+from . import __version__
+from .errors import FemCellError, SceneError
+
+__all__ = ["main", "build_parser", "SOLVERS"]
+
+log = logging.getLogger("fem_cell")
+
+#: Method name -> module providing ``make_stepper(scene)`` (and ``load_stepper(scene, path)`` to resume).
+SOLVERS = {"fd": "fem_cell.fd", "fe": "fem_cell.fe"}
+
+
+def _scene(args: argparse.Namespace, extra: list[str] | None = None):
+    from .scene import load_scene
+
+    overrides = list(args.set or []) + (extra or [])
+    return load_scene(args.scene, overrides)
+
+
+def _solver_module(method: str):
+    mod = _load_solver(method)
+    if mod is None:
+        available = [m for m in SOLVERS if _load_solver(m) is not None]
+        raise SceneError(f"method.name = {method!r}: the {method.upper()} solver is not available in this "
+                         f"version of fem_cell; available: {', '.join(available) or 'none'}")
+    return mod
+
+
+def _load_solver(method: str):
+    """The solver module, or None while it is not there (or has no ``make_stepper`` yet)."""
+    name = SOLVERS[method]
+    if importlib.util.find_spec(name) is None:
+        return None
+    mod = importlib.import_module(name)
+    return mod if hasattr(mod, "make_stepper") else None
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from .scene import to_toml
+
+    scene = _scene(args)
+    sys.stdout.write(to_toml(scene))
+    nx, ny = scene.grid_shape()
+    print(f"# ok: {scene.source}: {scene['shape.kind']} with {len(scene.polygon)} boundary points, "
+          f"grid {nx - 1} x {ny - 1} cells (h = {scene.h:.6g}), T = {scene.T:.6g}, method {scene.method}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .timeloop import run
+
+    extra = [f"method.name={args.method}"] if args.method else []
+    scene = _scene(args, extra)
+    out = Path(args.out or args.resume or scene["output.dir"])
+    ck = out / "checkpoint.npz"
+    if args.resume and not ck.is_file():
+        raise SceneError(f"--resume {out}: no checkpoint.npz there to resume from")
+    mod = _solver_module(scene.method)
+    if args.resume:
+        if not hasattr(mod, "load_stepper"):
+            raise SceneError(f"--resume: the {scene.method} solver cannot resume from a checkpoint")
+        stepper = mod.load_stepper(scene, ck)
+    else:
+        stepper = mod.make_stepper(scene)
+    print(f"fem-cell run: {scene.source}, method {scene.method}, T = {scene.T:.6g} -> {out}/")
+    summary = run(scene, stepper, out, resume=bool(args.resume))
+    print(f"done: t = {summary['t']:.6g}, area = {summary['area']:.6g}, perimeter = {summary['perimeter']:.6g}, "
+          f"vx = {summary['vx']:.6g}, vy = {summary['vy']:.3g} ({summary['steps']} steps, "
+          f"{summary['wall_time_s']:.1f} s)")
+    print(f"outputs: {out}/diagnostics.csv, {out}/summary.json, {out}/fields/ (open {out}/*.pvd in ParaView)"
+          + (f", plot {summary['png']}" if summary.get("png") else ""))
+    return 0
+
+
+def cmd_traveling(args: argparse.Namespace) -> int:
+    try:
+        trav = importlib.import_module("fem_cell.traveling")
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.startswith("fem_cell.traveling"):
+            raise SceneError("fem-cell traveling: the traveling-domain solver is not available in this version") \
+                from None
+        raise
+    scene = _scene(args)
+    out = Path(args.out or "out_traveling")
+    res = trav.run_traveling(scene, mode=args.mode, out_dir=out)
+    print(f"traveling domain ({args.mode}): s0 = {res.s0:.6g}, k = {res.k:.6g}, area = {res.area:.6g} -> {out}/")
+    return 0
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    try:
+        studies = importlib.import_module("fem_cell.studies")
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.startswith("fem_cell.studies"):
+            raise SceneError("fem-cell study: the studies are not available in this version") from None
+        raise
+    names = getattr(studies, "STUDIES", {})
+    if args.name not in names:
+        raise SceneError(f"fem-cell study: unknown study {args.name!r}; available: {', '.join(names) or 'none'}")
+    scene = _scene(args)
+    out = Path(args.out or f"out_study_{args.name}")
+    names[args.name](scene, out_dir=out, quick=args.quick)
+    print(f"study {args.name}: outputs in {out}/")
+    return 0
+
+
+def _add_scene_args(p: argparse.ArgumentParser, optional: bool = False) -> None:
+    if optional:
+        p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: the paper's settings)")
+    else:
+        p.add_argument("scene", help="scene TOML file, e.g. demos/scenes/circle.toml")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scene key without editing the file, e.g. --set grid.h=0.05 (repeatable)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``fem-cell`` (every subcommand has ``--help``)."""
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    p = argparse.ArgumentParser(prog="fem-cell", description=__doc__.split("\n\n")[0], formatter_class=fmt)
+    p.add_argument("--version", action="version", version=f"fem_cell {__version__}")
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress of the solvers")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    c = sub.add_parser("check", help="validate a scene and print it resolved", formatter_class=fmt)
+    _add_scene_args(c)
+    c.set_defaults(func=cmd_check)
+
+    r = sub.add_parser("run", help="run a scene (time-dependent moving boundary problem)", formatter_class=fmt)
+    _add_scene_args(r)
+    r.add_argument("--method", choices=sorted(SOLVERS), help="override method.name")
+    r.add_argument("--out", help="output folder (default: the scene's output.dir)")
+    r.add_argument("--resume", metavar="DIR", help="continue a stopped run from DIR/checkpoint.npz")
+    r.set_defaults(func=cmd_run)
+
+    t = sub.add_parser("traveling", help="compute the traveling domain (paper section 4)", formatter_class=fmt)
+    _add_scene_args(t, optional=True)
+    t.add_argument("--mode", choices=["paper", "fixed-point"], default="fixed-point",
+                   help="'paper': the published procedure (shift (4.4)); 'fixed-point': the true fixed point of T")
+    t.add_argument("--out", help="output folder", default=None)
+    t.set_defaults(func=cmd_traveling)
+
+    s = sub.add_parser("study", help="convergence, work-precision and stability studies", formatter_class=fmt)
+    s.add_argument("name", help="study name (convergence, work-precision, stability, ...)")
+    _add_scene_args(s)
+    s.add_argument("--quick", action="store_true", help="a small, fast version (used by the tests)")
+    s.add_argument("--out", help="output folder", default=None)
+    s.set_defaults(func=cmd_study)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (0 ok, 2 bad input, 3 run stopped, 1 other)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except FemCellError as exc:
+        print(f"fem-cell: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("fem-cell: interrupted; outputs written so far are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

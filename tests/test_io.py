@@ -1,0 +1,42 @@
+"""ParaView files written without VTK must be readable by VTK (pyvista) with the right values."""
+
+import numpy as np
+import pytest
+
+from fem_cell.io import DiagnosticsWriter, read_diagnostics, write_image_vti, write_polyline_vtu
+
+import pyvista as pv  # the demo extra; `make test` installs it
+
+
+def test_image_vti_round_trip(tmp_path):
+    nx, ny, h = 7, 5, 0.25
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    psi = 10.0 * i + j  # ij-indexed: psi[i, j] at (x0 + i h, y0 + j h)
+    write_image_vti(tmp_path / "g.vti", (-1.0, 2.0), h, {"psi": psi})
+    img = pv.read(tmp_path / "g.vti")
+    assert img.dimensions == (nx, ny, 1)
+    np.testing.assert_allclose(img.points[:, 0], -1.0 + h * i.T.ravel())
+    np.testing.assert_allclose(img.point_data["psi"], psi.T.ravel())  # x fastest in VTK order
+    k = np.argmin(np.linalg.norm(img.points - [-1.0 + 3 * h, 2.0 + 2 * h, 0], axis=1))
+    assert img.point_data["psi"][k] == 32.0
+
+
+def test_polyline_vtu(tmp_path):
+    th = np.linspace(0, 2 * np.pi, 20, endpoint=False)
+    poly = np.c_[np.cos(th), np.sin(th)]
+    write_polyline_vtu(tmp_path / "b.vtu", poly, {"Vn": np.sin(th)})
+    m = pv.read(tmp_path / "b.vtu")
+    assert m.n_points == 20 and m.n_cells == 1
+    np.testing.assert_allclose(m.points[:, :2], poly)
+    np.testing.assert_allclose(m.point_data["Vn"], np.sin(th))
+    length = m.compute_cell_sizes(length=True, area=False, volume=False).cell_data["Length"][0]
+    assert length == pytest.approx(20 * 2 * np.sin(np.pi / 20))  # closed polyline
+
+
+def test_diagnostics_header_fixed_by_first_row(tmp_path):
+    with DiagnosticsWriter(tmp_path / "d.csv") as w:
+        w.write({"t": 0.0, "area": 1.0, "perimeter": 2.0, "xc": 0, "yc": 0, "vx": None, "vy": None, "mass": 3.0})
+        with pytest.raises(ValueError, match="not in the header"):
+            w.write({"t": 1.0, "new": 1.0})
+    d = read_diagnostics(tmp_path / "d.csv")
+    assert d["mass"][0] == 3.0 and np.isnan(d["vx"][0])
