@@ -12,8 +12,11 @@ PYTEST_ARGS ?=
 setup:
 	@bash .ci/setup.sh
 
+# The default method of `make demo` (FE; DEMO_METHOD=fd runs the paper's FD reference).
+DEMO_METHOD ?= fd
+
 demo: setup
-	$(BIN)/fem-cell run demos/scenes/circle.toml --out out_demo
+	$(BIN)/fem-cell run demos/scenes/circle.toml --method $(DEMO_METHOD) --out out_demo
 
 test: setup
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
