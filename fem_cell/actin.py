@@ -1,0 +1,354 @@
+r"""The nonlinear problem for the actin density b, solved by Newton in DOLFINx.
+
+One residual covers both uses (``a0, a1, a2, c_t, k`` are constants, so the
+form is compiled once per degree and reused on every mesh)::
+
+    F(b; v) = c_t (a0 b + a1 b1 + a2 b2) v + f b grad b . grad v - k b_x v + gamma b v   (dx)
+
+* time step (``c_t = 1/dt``): backward Euler ``(a0, a1, a2) = (1, -1, 0)``
+  or variable-step BDF2, for ``b_t = f Laplacian(b^2/2) - gamma b``;
+* steady moving frame (``c_t = 0``): ``f div(b grad b) + k b_x - gamma b = 0``,
+
+with ``b = b0`` on the boundary and ``f = params.diffusion_factor``.
+``b1, b2`` are the previous time levels, transferred from the previous mesh
+by :meth:`ActinSolver.set_mesh` (points outside the old mesh get ``b0``).
+
+Newton: Jacobian by ``ufl.derivative``, MUMPS LU, the update with homogeneous
+Dirichlet rows, converged when ``max|db| <= rtol max|b|`` (or the residual
+is below ``atol``); the divergence is reported, not hidden.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from petsc4py import PETSc
+
+from . import fenics
+from .boundary_flux import BoundaryFlux, boundary_flux
+from .model import ModelParams
+from .remesh import CellMesh
+
+__all__ = ["NewtonInfo", "TransferInfo", "ActinSolver", "solve_steady", "TIME_SCHEMES"]
+
+log = logging.getLogger(__name__)
+
+TIME_SCHEMES = ("bdf1", "bdf2")
+
+
+class NewtonInfo(NamedTuple):
+    """Outcome of one Newton solve.
+
+    Attributes
+    ----------
+    converged : bool
+    iterations : int
+    increment : float
+        Last ``max|db| / max|b|``.
+    residual : float
+        Last Euclidean norm of the residual (Dirichlet rows zeroed).
+    reason : str
+        ``"converged"``, ``"max_it"``, ``"non-finite"`` or ``"lu-failed"``.
+    """
+
+    converged: bool
+    iterations: int
+    increment: float
+    residual: float
+    reason: str
+
+
+class TransferInfo(NamedTuple):
+    """What moving b to a new mesh did.
+
+    Attributes
+    ----------
+    mass_old, mass_new : float
+        ``integral of b`` on the old mesh and of the transferred b on the new one.
+    area_old, area_new : float
+        Mesh areas.
+    outside : int
+        New dofs outside the old mesh (given ``b0``).
+    """
+
+    mass_old: float
+    mass_new: float
+    area_old: float
+    area_new: float
+    outside: int
+
+    @property
+    def mass_change(self) -> float:
+        """``mass_new - mass_old``."""
+        return self.mass_new - self.mass_old
+
+    def excess(self, b0: float) -> float:
+        """Mass change not explained by the swept area at density ``b0``: ``dM - b0 dA``."""
+        return self.mass_change - b0 * (self.area_new - self.area_old)
+
+
+class ActinSolver:
+    """Backward Euler / BDF2 / steady Newton solver for b on changing meshes.
+
+    Build once; call :meth:`set_mesh` for every new mesh (it transfers the
+    previous levels), then :meth:`step` or :meth:`solve_steady`, then
+    :meth:`flux`. The forms are compiled on the first mesh only; on later
+    meshes DOLFINx finds them in the JIT cache (about 1 ms).
+
+    Parameters
+    ----------
+    params : ModelParams
+        ``b0``, ``gamma`` and the ``flux_form`` factor ``f``.
+    degree : int
+        Lagrange degree of b (1 or 2).
+    scheme : str
+        ``"bdf1"`` (backward Euler) or ``"bdf2"`` (variable step; the first
+        step, and the first after :meth:`reset_history`, is backward Euler).
+    rtol, atol : float
+        Newton tolerances (relative increment, absolute residual).
+    max_it : int
+        Newton iterations before giving up.
+    """
+
+    def __init__(self, params: ModelParams, degree: int = 1, scheme: str = "bdf1",
+                 rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25):
+        if degree not in (1, 2):
+            raise ValueError(f"degree must be 1 or 2, got {degree}")
+        if scheme not in TIME_SCHEMES:
+            raise ValueError(f"scheme must be one of {TIME_SCHEMES}, got {scheme!r}")
+        if not (rtol > 0 and atol >= 0 and max_it >= 1):
+            raise ValueError(f"need rtol > 0, atol >= 0, max_it >= 1; got {rtol}, {atol}, {max_it}")
+        self.params = params
+        self.degree = degree
+        self.scheme = scheme
+        self.rtol, self.atol, self.max_it = rtol, atol, int(max_it)
+        self.cell_mesh: CellMesh | None = None
+        self.dt_prev: float | None = None  # step size that produced b1 from b2
+        self._have_b2 = False
+        self._A = self._F = self._du = None
+        self._ksp = PETSc.KSP().create(PETSc.COMM_SELF)
+        self._ksp.setType("preonly")
+        pc = self._ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType("mumps")
+
+    # -- mesh -----------------------------------------------------------------
+    def set_mesh(self, cell_mesh: CellMesh, initial: float | None = None) -> TransferInfo | None:
+        """Move to a new mesh; transfer b (as the previous time level) from the old one.
+
+        Parameters
+        ----------
+        cell_mesh : CellMesh
+            From :func:`fem_cell.remesh.mesh_polygon`.
+        initial : float, optional
+            Start from the constant ``initial`` instead (default ``b0`` on the
+            very first mesh).
+
+        Returns
+        -------
+        TransferInfo or None
+            ``None`` when nothing was transferred.
+        """
+        old = None
+        if self.cell_mesh is not None and initial is None:
+            old = (self.cell_mesh.mesh, self.b1, self.b2 if self._have_b2 else None, self._mass(self.b1),
+                   self._area)
+        msh = cell_mesh.mesh
+        V = fenics.function_space(msh, "Lagrange", self.degree)
+        self.cell_mesh, self.V = cell_mesh, V
+        self.b, self.b1, self.b2 = fem.Function(V), fem.Function(V), fem.Function(V)
+        self.b.name = "b"
+        self._make_forms()
+        info = None
+        if old is None:
+            self.b1.x.array[:] = self.params.b0 if initial is None else initial
+            self._have_b2 = False
+        else:
+            omesh, ob, ob2, omass, oarea = old
+            pts = V.tabulate_dof_coordinates()[:, :2]
+            cells = fenics.locate_cells(omesh, fenics.bb_tree(omesh), pts)
+            inside = cells >= 0
+            vals = np.full(len(pts), self.params.b0)
+            vals[inside] = fenics.eval_function(ob, pts[inside], cells[inside])
+            self.b1.x.array[:] = vals
+            if ob2 is not None:
+                vals2 = np.full(len(pts), self.params.b0)
+                vals2[inside] = fenics.eval_function(ob2, pts[inside], cells[inside])
+                self.b2.x.array[:] = vals2
+            info = TransferInfo(omass, self._mass(self.b1), oarea, self._area, int((~inside).sum()))
+        self.b.x.array[:] = self.b1.x.array
+        self.b.x.array[self.bdofs] = self.params.b0
+        return info
+
+    def _make_forms(self) -> None:
+        V, msh, p = self.V, self.cell_mesh.mesh, self.params
+        b, b1, b2 = self.b, self.b1, self.b2
+        v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+        c = lambda val: fem.Constant(msh, PETSc.ScalarType(val))  # noqa: E731
+        self.c_t, self.a0, self.a1, self.a2, self.k = c(0.0), c(1.0), c(-1.0), c(0.0), c(0.0)
+        f, gamma = c(p.diffusion_factor), c(p.gamma)
+        F = (self.c_t * (self.a0 * b + self.a1 * b1 + self.a2 * b2) * v
+             + f * b * ufl.inner(ufl.grad(b), ufl.grad(v))
+             - self.k * b.dx(0) * v + gamma * b * v) * ufl.dx
+        J = ufl.derivative(F, b, du)
+        self.F_form, self.J_form = fenics.form(F), fenics.form(J)
+        self._M_form = fenics.form(b * ufl.dx)
+        self._area = float(fem.assemble_scalar(fenics.form(c(1.0) * ufl.dx)))
+        self._bmass_form = fenics.form(v * ufl.ds)
+        self.bdofs = fenics.boundary_dofs(V, self.cell_mesh.facets)
+        self._bc0 = fenics.dirichletbc(PETSc.ScalarType(0.0), self.bdofs, V)
+        for obj in (self._A, self._F, self._du):
+            if obj is not None:
+                obj.destroy()
+        self._A = fenics.create_matrix(self.J_form)
+        self._F = fenics.create_vector(self.F_form)
+        self._du = self._F.duplicate()
+        self._ksp.reset()
+        self._ksp.setOperators(self._A)
+
+    def _mass(self, u: Any) -> float:
+        if u is self.b:
+            return float(fem.assemble_scalar(self._M_form))
+        return float(fem.assemble_scalar(fenics.form(u * ufl.dx)))
+
+    @property
+    def area(self) -> float:
+        """Area of the current mesh."""
+        return self._area
+
+    def mass(self) -> float:
+        """``integral of b dx`` on the current mesh."""
+        return self._mass(self.b)
+
+    def reset_history(self) -> None:
+        """Forget ``b2`` (the next BDF2 step is backward Euler)."""
+        self._have_b2 = False
+
+    # -- solves ---------------------------------------------------------------
+    def _newton(self) -> NewtonInfo:
+        b, A, Fv, du = self.b, self._A, self._F, self._du
+        b.x.array[self.bdofs] = self.params.b0
+        res, inc = math.inf, math.inf
+        for it in range(1, self.max_it + 1):
+            fenics.assemble_vector(Fv, self.F_form)
+            fenics.set_bc(Fv, [self._bc0])
+            res = Fv.norm()
+            if not math.isfinite(res):
+                return NewtonInfo(False, it, inc, res, "non-finite")
+            if res <= self.atol:
+                return NewtonInfo(True, it - 1, inc, res, "converged")
+            fenics.assemble_matrix(A, self.J_form, [self._bc0])
+            Fv.scale(-1.0)
+            self._ksp.solve(Fv, du)
+            if self._ksp.getConvergedReason() < 0:
+                return NewtonInfo(False, it, inc, res, "lu-failed")
+            dua = du.array_r
+            b.x.array[: len(dua)] += dua
+            bmax = np.abs(b.x.array).max()
+            inc = float(np.abs(dua).max() / max(bmax, 1e-300))
+            if not math.isfinite(inc):
+                return NewtonInfo(False, it, inc, res, "non-finite")
+            if inc <= self.rtol:
+                return NewtonInfo(True, it, inc, res, "converged")
+        return NewtonInfo(False, self.max_it, inc, res, "max_it")
+
+    def step(self, dt: float, guess: Any = None) -> NewtonInfo:
+        """One implicit step of size ``dt`` from the levels on the current mesh.
+
+        On success ``b`` holds ``b^{n+1}``; call :meth:`advance_levels`
+        before the next :meth:`set_mesh` / :meth:`step` (the stepper does it
+        after accepting the step). On failure ``b1, b2`` are untouched, so
+        the step can be retried with a smaller ``dt``.
+        """
+        if self.cell_mesh is None:
+            raise RuntimeError("ActinSolver.step: call set_mesh first")
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be a positive number, got {dt}")
+        if self.scheme == "bdf2" and self._have_b2 and self.dt_prev:
+            w = dt / self.dt_prev
+            a0, a1, a2 = (1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w)
+        else:
+            a0, a1, a2 = 1.0, -1.0, 0.0
+        self.a0.value, self.a1.value, self.a2.value = a0, a1, a2
+        self.c_t.value = 1.0 / dt
+        self.k.value = 0.0
+        self.b.x.array[:] = self.b1.x.array if guess is None else guess
+        info = self._newton()
+        if info.converged:
+            self._last_dt = dt
+        return info
+
+    def advance_levels(self) -> None:
+        """Accept the step: ``b2 <- b1``, ``b1 <- b``."""
+        self.b2.x.array[:] = self.b1.x.array
+        self.b1.x.array[:] = self.b.x.array
+        self._have_b2 = self.scheme == "bdf2"
+        self.dt_prev = getattr(self, "_last_dt", None)
+
+    def solve_steady(self, k: float = 0.0, b_init: Any = None) -> NewtonInfo:
+        """Solve ``f div(b grad b) + k b_x - gamma b = 0``, ``b = b0`` on the boundary.
+
+        ``b_init`` (array of dof values or a Function on this mesh) is the
+        initial guess; default: the current ``b`` (``b0`` after a fresh
+        :meth:`set_mesh`).
+        """
+        if self.cell_mesh is None:
+            raise RuntimeError("ActinSolver.solve_steady: call set_mesh first")
+        self.c_t.value = 0.0
+        self.k.value = float(k)
+        if b_init is not None:
+            vals = b_init.x.array if hasattr(b_init, "x") else np.asarray(b_init, dtype=float)
+            self.b.x.array[:] = vals
+        return self._newton()
+
+    def flux(self) -> BoundaryFlux:
+        """``|grad b|`` on the boundary of the current ``b`` (residual-based, lumped)."""
+        return boundary_flux(self.F_form, self._bmass_form, self.b, self.cell_mesh,
+                             self.params.b0, self.params.diffusion_factor, self._F)
+
+    def close(self) -> None:
+        """Free the PETSc objects."""
+        for obj in (self._A, self._F, self._du, self._ksp):
+            if obj is not None:
+                obj.destroy()
+        self._A = self._F = self._du = self._ksp = None
+
+
+def solve_steady(mesh: CellMesh, params: ModelParams, k: float = 0.0, degree: int = 1,
+                 b_init: Any = None, rtol: float = 1e-10, max_it: int = 25) -> tuple[Any, NewtonInfo]:
+    """Solve the steady moving-frame problem for b on a cell mesh.
+
+    ``params.diffusion_factor * div(b grad b) + k b_x - gamma b = 0`` in the
+    cell, ``b = b0`` on its boundary; Newton from ``b_init`` (default: the
+    constant ``b0``, which is close for the paper's parameters).
+
+    Parameters
+    ----------
+    mesh : CellMesh
+        From :func:`fem_cell.remesh.mesh_polygon` (``order=2`` for curved P2).
+    params : ModelParams
+    k : float
+        Frame speed in +x.
+    degree : int
+        Lagrange degree (1 or 2).
+    b_init : dolfinx.fem.Function or array, optional
+        Initial guess on this mesh's degree-``degree`` space.
+
+    Returns
+    -------
+    b : dolfinx.fem.Function
+        The solution; ``b.solver`` is the :class:`ActinSolver` (for
+        ``b.solver.flux()``).
+    info : NewtonInfo
+    """
+    solver = ActinSolver(params, degree=degree, rtol=rtol, max_it=max_it)
+    solver.set_mesh(mesh)
+    info = solver.solve_steady(k=k, b_init=b_init)
+    b = solver.b
+    b.solver = solver
+    return b, info
