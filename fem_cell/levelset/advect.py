@@ -1,0 +1,224 @@
+r"""Explicit level-set transport: the paper's ENO scheme and the normal-motion form.
+
+Two equations, both second order in space and time (Heun, the velocity frozen
+over the step):
+
+* ``psi_t + U . grad psi = 0`` (:func:`advect_eno2`), the paper's
+  section 3 scheme: ``L psi = -U1 (psi_{i+1/2,j} - psi_{i-1/2,j})/h - U2 (...)/h``
+  with the face values (3.2)-(3.3) upwinded by the face velocity
+  ``(u_{i+1,j} + u_{i,j})/2`` and the ENO choice ``M(a, b)`` (the argument of
+  smaller modulus).
+* ``psi_t + V |grad psi| = 0`` (:func:`advect_normal`): Godunov's Hamiltonian
+  on the second-order ENO one-sided differences
+  ``D^{-/+} psi = (+/-)(psi_{i(+1)} - psi_{i(-1)})/h (+/-) (h/2) M(D^2 psi_{i-1(i)}, D^2 psi_{i(+1)})``
+  (Osher & Fedkiw 2003, ch. 3 and 6).
+
+Grid edge: constant extrapolation, i.e. ghost nodes that copy the edge node
+(``psi_{-1} = psi_0``), so no information enters from outside the grid.
+Kernels are compiled with numba; one step at 180 x 90 nodes takes about
+0.1 ms (see ``benchmarks/bench_levelset.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = ["eno2_rhs", "advect_eno2", "normal_rhs", "advect_normal", "godunov_norm", "cfl_dt"]
+
+
+@njit(cache=True, inline="always")
+def _M(a, b):  # (3.2): the argument of smaller modulus
+    return a if abs(a) < abs(b) else b
+
+
+@njit(cache=True)
+def _eno2_rhs(psi, u1, u2, h, out):  # pragma: no cover - compiled
+    nx, ny = psi.shape
+    for i in range(nx):
+        im = max(i - 1, 0)
+        ip = min(i + 1, nx - 1)
+        im2 = max(i - 2, 0)
+        ip2 = min(i + 2, nx - 1)
+        for j in range(ny):
+            jm = max(j - 1, 0)
+            jp = min(j + 1, ny - 1)
+            jm2 = max(j - 2, 0)
+            jp2 = min(j + 2, ny - 1)
+            p = psi[i, j]
+            # x faces i+1/2 and i-1/2
+            mi = _M(psi[ip, j] - p, p - psi[im, j])
+            if 0.5 * (u1[ip, j] + u1[i, j]) >= 0.0:
+                fp = p + 0.5 * mi
+            else:
+                fp = psi[ip, j] - 0.5 * _M(psi[ip2, j] - psi[ip, j], psi[ip, j] - p)
+            if 0.5 * (u1[i, j] + u1[im, j]) >= 0.0:
+                fm = psi[im, j] + 0.5 * _M(p - psi[im, j], psi[im, j] - psi[im2, j])
+            else:
+                fm = p - 0.5 * mi
+            # y faces j+1/2 and j-1/2
+            mj = _M(psi[i, jp] - p, p - psi[i, jm])
+            if 0.5 * (u2[i, jp] + u2[i, j]) >= 0.0:
+                gp = p + 0.5 * mj
+            else:
+                gp = psi[i, jp] - 0.5 * _M(psi[i, jp2] - psi[i, jp], psi[i, jp] - p)
+            if 0.5 * (u2[i, j] + u2[i, jm]) >= 0.0:
+                gm = psi[i, jm] + 0.5 * _M(p - psi[i, jm], psi[i, jm] - psi[i, jm2])
+            else:
+                gm = p - 0.5 * mj
+            out[i, j] = -(u1[i, j] * (fp - fm) + u2[i, j] * (gp - gm)) / h
+
+
+@njit(cache=True)
+def _godunov(psi, s, h, out):  # pragma: no cover - compiled
+    """out = Godunov |grad psi| upwinded for motion with the sign of s (ENO2 one-sided differences)."""
+    nx, ny = psi.shape
+    for i in range(nx):
+        im = max(i - 1, 0)
+        ip = min(i + 1, nx - 1)
+        im2 = max(i - 2, 0)
+        ip2 = min(i + 2, nx - 1)
+        for j in range(ny):
+            jm = max(j - 1, 0)
+            jp = min(j + 1, ny - 1)
+            jm2 = max(j - 2, 0)
+            jp2 = min(j + 2, ny - 1)
+            p = psi[i, j]
+            # second differences at i-1, i, i+1 (times h^2)
+            c = psi[ip, j] - 2.0 * p + psi[im, j]
+            cm = p - 2.0 * psi[im, j] + psi[im2, j]
+            cp = psi[ip2, j] - 2.0 * psi[ip, j] + p
+            a = (p - psi[im, j] + 0.5 * _M(cm, c)) / h
+            b = (psi[ip, j] - p - 0.5 * _M(c, cp)) / h
+            c = psi[i, jp] - 2.0 * p + psi[i, jm]
+            cm = p - 2.0 * psi[i, jm] + psi[i, jm2]
+            cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
+            cc = (p - psi[i, jm] + 0.5 * _M(cm, c)) / h
+            d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
+            if s[i, j] >= 0.0:
+                gx = max(max(a, 0.0) ** 2, min(b, 0.0) ** 2)
+                gy = max(max(cc, 0.0) ** 2, min(d, 0.0) ** 2)
+            else:
+                gx = max(min(a, 0.0) ** 2, max(b, 0.0) ** 2)
+                gy = max(min(cc, 0.0) ** 2, max(d, 0.0) ** 2)
+            out[i, j] = math.sqrt(gx + gy)
+
+
+def _as_field(a, shape, name):
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 0:
+        return np.full(shape, float(a))
+    if a.shape != shape:
+        raise ValueError(f"{name} has shape {a.shape}, expected {shape} (the shape of psi) or a scalar")
+    return np.ascontiguousarray(a)
+
+
+def _check_psi(psi):
+    psi = np.ascontiguousarray(psi, dtype=float)
+    if psi.ndim != 2 or min(psi.shape) < 3:
+        raise ValueError(f"psi must be a 2D (nx, ny) array with nx, ny >= 3, got shape {psi.shape}")
+    return psi
+
+
+def eno2_rhs(psi: NDArray[np.float64], U1, U2, h: float) -> NDArray[np.float64]:
+    """``L psi = -U . grad psi`` with the paper's ENO face values (3.2)-(3.3).
+
+    Parameters
+    ----------
+    psi : (nx, ny) array
+        Level set on the grid nodes.
+    U1, U2 : (nx, ny) arrays or floats
+        Velocity components at the nodes.
+    h : float
+        Grid spacing.
+    """
+    psi = _check_psi(psi)
+    u1 = _as_field(U1, psi.shape, "U1")
+    u2 = _as_field(U2, psi.shape, "U2")
+    out = np.empty_like(psi)
+    _eno2_rhs(psi, u1, u2, float(h), out)
+    return out
+
+
+def advect_eno2(psi: NDArray[np.float64], U1, U2, h: float, dt: float) -> NDArray[np.float64]:
+    """One Heun step of ``psi_t + U . grad psi = 0`` (the paper's scheme), ``U`` frozen.
+
+    Returns ``psi^{n+1} = psi^n + dt/2 (L psi^n + L psi^*)``, ``psi^* = psi^n + dt L psi^n``.
+    Stable for ``dt <= cfl_dt(h, max(|U1|, |U2|))`` (CFL 0.5).
+    """
+    psi = _check_psi(psi)
+    u1 = _as_field(U1, psi.shape, "U1")
+    u2 = _as_field(U2, psi.shape, "U2")
+    h = float(h)
+    l0 = np.empty_like(psi)
+    _eno2_rhs(psi, u1, u2, h, l0)
+    star = psi + dt * l0
+    l1 = np.empty_like(psi)
+    _eno2_rhs(star, u1, u2, h, l1)
+    return psi + (0.5 * dt) * (l0 + l1)
+
+
+def godunov_norm(psi: NDArray[np.float64], V, h: float) -> NDArray[np.float64]:
+    """Godunov ``|grad psi|`` (ENO2 one-sided differences) upwinded for motion with speed sign ``sign(V)``."""
+    psi = _check_psi(psi)
+    v = _as_field(V, psi.shape, "V")
+    out = np.empty_like(psi)
+    _godunov(psi, v, float(h), out)
+    return out
+
+
+def normal_rhs(psi: NDArray[np.float64], V, h: float) -> NDArray[np.float64]:
+    """``-V |grad psi|`` with Godunov upwinding (the right-hand side of :func:`advect_normal`)."""
+    psi = _check_psi(psi)
+    v = _as_field(V, psi.shape, "V")
+    out = np.empty_like(psi)
+    _godunov(psi, v, float(h), out)
+    return -v * out
+
+
+def advect_normal(psi: NDArray[np.float64], V, h: float, dt: float) -> NDArray[np.float64]:
+    """One Heun step of ``psi_t + V |grad psi| = 0`` (motion with normal speed ``V``, outward positive).
+
+    ``V`` (nodes, or a scalar) is frozen over the step. Stable for
+    ``dt <= cfl_dt(h, max|V|)``.
+    """
+    psi = _check_psi(psi)
+    v = _as_field(V, psi.shape, "V")
+    h = float(h)
+    g = np.empty_like(psi)
+    _godunov(psi, v, h, g)
+    l0 = -v * g
+    star = psi + dt * l0
+    _godunov(star, v, h, g)
+    return psi + (0.5 * dt) * (l0 - v * g)
+
+
+def cfl_dt(h: float, umax: float, cfl: float = 0.5) -> float:
+    """Largest stable explicit step ``cfl * h / umax``.
+
+    Parameters
+    ----------
+    h : float
+        Grid spacing.
+    umax : float
+        ``max(max|U1|, max|U2|)`` for :func:`advect_eno2` (the paper's ``U_m``),
+        ``max|V|`` for :func:`advect_normal`.
+    cfl : float
+        Courant number in ``(0, 1]``; 0.5 keeps the sum of the two directional
+        Courant numbers of Heun + ENO2 at most 1.
+
+    Returns
+    -------
+    float
+        The time step; ``inf`` when ``umax == 0``.
+    """
+    if not h > 0.0:
+        raise ValueError(f"h must be positive, got {h!r}")
+    if not 0.0 < cfl <= 1.0:
+        raise ValueError(f"cfl must be in (0, 1], got {cfl!r}")
+    if not umax >= 0.0 or not math.isfinite(umax):
+        raise ValueError(f"umax must be finite and >= 0, got {umax!r}")
+    return math.inf if umax == 0.0 else cfl * h / umax

@@ -1,0 +1,142 @@
+"""Zero contour of psi as closed polygons (scikit-image marching squares).
+
+``skimage.measure.find_contours`` interpolates linearly along grid edges, so
+the vertices are sub-cell accurate (second order). This module maps its
+``(row, col)`` output to ``(x, y)``, drops the repeated end point and
+duplicate vertices, orients every polygon with ``psi < 0`` on its left
+(outer boundaries counter-clockwise, holes clockwise) and sorts them by
+enclosed area, largest first. :func:`contour_set` also reports the number of
+components and holes (a topology change shows up there) and whether a
+contour runs into the grid edge (the cell left the grid).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+from skimage import measure
+
+from .grid import Grid
+
+__all__ = ["ContourSet", "contour_set", "zero_contours", "polygon_signed_area"]
+
+
+class ContourSet(NamedTuple):
+    """The zero contour of psi.
+
+    Attributes
+    ----------
+    polygons : list of (N, 2) arrays
+        Closed polygons (no repeated vertex), ``psi < 0`` on the left, largest first.
+    areas : (K,) array
+        Signed areas (positive for outer boundaries, negative for holes).
+    n_components : int
+        Number of outer boundaries (connected pieces of ``psi < 0``).
+    n_holes : int
+        Number of holes.
+    touches_edge : bool
+        Whether ``psi < 0`` reaches the grid edge (some contour was open).
+    """
+
+    polygons: list
+    areas: NDArray[np.float64]
+    n_components: int
+    n_holes: int
+    touches_edge: bool
+
+
+def polygon_signed_area(p: NDArray[np.float64]) -> float:
+    """Shoelace area, positive for counter-clockwise vertices."""
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _clean(p: NDArray[np.float64], tol: float) -> NDArray[np.float64]:
+    if len(p) > 1 and np.all(np.abs(p[0] - p[-1]) <= tol):
+        p = p[:-1]
+    keep = np.ones(len(p), dtype=bool)
+    keep[1:] = np.any(np.abs(np.diff(p, axis=0)) > tol, axis=1)
+    p = p[keep]
+    if len(p) > 1 and np.all(np.abs(p[0] - p[-1]) <= tol):
+        p = p[:-1]
+    return p
+
+
+def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") -> ContourSet:
+    """All zero contours of ``psi`` with their topology.
+
+    Parameters
+    ----------
+    psi : (nx, ny) array
+        Level set, negative inside.
+    grid : Grid
+    edge : {"close", "raise"}
+        What to do when ``psi < 0`` reaches the grid edge: ``"close"`` closes
+        the contour along the edge (the region is clipped to the grid) and
+        sets ``touches_edge``; ``"raise"`` raises ``ValueError``.
+    """
+    grid.check(psi, "psi")
+    if edge not in ("close", "raise"):
+        raise ValueError(f"edge must be 'close' or 'raise', got {edge!r}")
+    psi = np.asarray(psi, dtype=float)
+    touches = bool(np.any(psi[0, :] < 0) or np.any(psi[-1, :] < 0) or np.any(psi[:, 0] < 0) or np.any(psi[:, -1] < 0))
+    if touches and edge == "raise":
+        where = np.argwhere(np.pad(np.zeros((grid.nx - 2, grid.ny - 2), bool), 1, constant_values=True) & (psi < 0))[0]
+        x, y = grid.x[where[0]], grid.y[where[1]]
+        raise ValueError(f"the zero contour of psi reaches the grid edge near ({x:.4g}, {y:.4g}): "
+                         "the cell left the grid (enlarge grid.extent or set grid.follow)")
+    offset = 0.0
+    field = psi
+    if touches:
+        # a ring of positive ghost nodes closes the contours just outside the edge; clip them back onto it
+        field = np.pad(psi, 1, constant_values=max(float(np.abs(psi).max()), grid.h))
+        offset = 1.0
+    tol = 1e-12 * grid.h
+    polys, areas = [], []
+    for c in measure.find_contours(field, 0.0):
+        p = np.empty_like(c)
+        p[:, 0] = grid.x0 + (c[:, 0] - offset) * grid.h
+        p[:, 1] = grid.y0 + (c[:, 1] - offset) * grid.h
+        if touches:
+            x0, x1, y0, y1 = grid.extent
+            p[:, 0] = np.clip(p[:, 0], x0, x1)
+            p[:, 1] = np.clip(p[:, 1], y0, y1)
+        p = _clean(p, tol)
+        if len(p) < 3:
+            continue
+        a = polygon_signed_area(p)
+        # psi < 0 on the left: test one point just left of the longest edge
+        k = int(np.argmax(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)))
+        e = p[(k + 1) % len(p)] - p[k]
+        left = 0.5 * (p[k] + p[(k + 1) % len(p)]) + 1e-3 * grid.h * np.array([-e[1], e[0]]) / np.hypot(*e)
+        if _bilinear(psi, grid, left) > 0.0:
+            p = p[::-1].copy()
+            a = -a
+        polys.append(np.ascontiguousarray(p))
+        areas.append(a)
+    order = np.argsort(-np.abs(np.asarray(areas)), kind="stable")
+    polys = [polys[k] for k in order]
+    areas = np.asarray(areas, dtype=float)[order] if areas else np.zeros(0)
+    n_holes = int(np.sum(areas < 0))
+    return ContourSet(polys, areas, len(polys) - n_holes, n_holes, touches)
+
+
+def _bilinear(psi, grid, pt):
+    fi, fj = grid.index(pt)
+    i = int(np.clip(np.floor(fi), 0, grid.nx - 2))
+    j = int(np.clip(np.floor(fj), 0, grid.ny - 2))
+    s, t = fi - i, fj - j
+    return ((1 - s) * (1 - t) * psi[i, j] + s * (1 - t) * psi[i + 1, j]
+            + (1 - s) * t * psi[i, j + 1] + s * t * psi[i + 1, j + 1])
+
+
+def zero_contours(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") -> list[NDArray[np.float64]]:
+    """Zero contours of ``psi`` as closed ``(N, 2)`` polygons, largest first.
+
+    Outer boundaries are counter-clockwise, holes clockwise (``psi < 0`` is
+    always on the left), so the signed areas add up to the cell area. See
+    :func:`contour_set` for the component count and the ``edge`` option.
+    """
+    return contour_set(psi, grid, edge=edge).polygons
