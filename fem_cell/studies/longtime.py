@@ -1,0 +1,104 @@
+"""Long-time behaviour: the four seed shapes settle onto one traveling domain.
+
+Each shape is run long enough to settle (area, perimeter and vx flat), on a
+grid fitted to its path, and the three curves of all four shapes are drawn in
+one figure, with the traveling-domain values (the fixed point of section 4)
+as horizontal lines when that solver is available.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+import math
+from pathlib import Path
+from typing import Any
+
+from ..io import read_diagnostics
+from ..scene import load_scene
+from .common import fit_extent, markdown_table, run_case, write_rows_csv
+from .convergence import _fe_available
+
+__all__ = ["longtime", "SHAPES", "LONG_T"]
+
+log = logging.getLogger(__name__)
+
+SHAPES = ("circle", "ellipse", "peanut", "petal")
+#: End time: the paper's runs (t = 0.56) are still drifting; by t = 2 all four have settled (see docs).
+LONG_T = 2.0
+QUICK_T = 0.02
+SCENES = Path(__file__).resolve().parents[2] / "demos" / "scenes"
+
+
+def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None = None) -> dict[str, Any]:
+    """Run the four seed shapes to ``LONG_T`` and chart their convergence to one traveling domain.
+
+    ``scene`` supplies the model and the method settings; the shapes come from
+    ``demos/scenes/<shape>.toml``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    method = method or ("fe" if _fe_available() else "fd")
+    T = QUICK_T if quick else LONG_T
+    model = scene.to_dict()["model"]
+    rows, runs = [], {}
+    for shape in SHAPES:
+        base = load_scene(SCENES / f"{shape}.toml")
+        s = base.with_changes(**{f"model.{k}": v for k, v in model.items()}, **{"time.T": T, "method.name": method})
+        coarse = s.with_changes(**{"grid.h": 0.2})  # snap the fitted extent to a multiple of 0.2
+        extent = fit_extent(coarse, T)
+        case = run_case(s, out / "runs", shape, {"grid.extent": extent, "output.every": T / 10})
+        runs[shape] = out / "runs" / shape / "diagnostics.csv"
+        rows.append({"shape": shape, "status": case.status, **{k: case.values.get(k, math.nan) for k in
+                     ("t", "area", "perimeter", "vx", "vy")}, "wall_s": case.wall_s, "extent": str(extent)})
+    trav = _traveling(scene, out, quick)
+    write_rows_csv(out / "longtime.csv", rows)
+    _plot(out / "longtime.png", runs, trav, method)
+    md = [f"# Long-time behaviour of the four seed shapes ({method.upper()})\n\n",
+          f"End time T = {T:g}; each grid fitted to the shape's path (front-speed bound times T plus a margin).\n\n",
+          markdown_table(rows, ["shape", "status", "t", "area", "perimeter", "vx", "vy", "wall_s"])]
+    if trav:
+        md.append(f"\nTraveling domain (fixed point): area {trav['area']:.5g}, perimeter {trav['perimeter']:.5g}, "
+                  f"k {trav['k']:.5g}.\n")
+    md.append("\n![long-time](longtime.png)\n")
+    (out / "longtime.md").write_text("".join(md))
+    return {"rows": rows, "traveling": trav}
+
+
+def _traveling(scene, out: Path, quick: bool) -> dict[str, float] | None:
+    if importlib.util.find_spec("fem_cell.traveling") is None:
+        return None
+    trav = importlib.import_module("fem_cell.traveling")
+    if not hasattr(trav, "run_traveling"):
+        return None
+    try:
+        res = trav.run_traveling(scene, mode="fixed-point", out_dir=out / "traveling", quick=quick)
+    except TypeError:  # no quick option
+        res = trav.run_traveling(scene, mode="fixed-point", out_dir=out / "traveling")
+    return {"area": res.area, "perimeter": 2 * res.s0, "k": res.k}
+
+
+def _plot(path: Path, runs: dict[str, Path], trav: dict | None, method: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    for shape, csv in runs.items():
+        if not csv.exists():
+            continue
+        d = read_diagnostics(csv)
+        axes[0].plot(d["t"], d["area"], label=shape)
+        axes[1].plot(d["t"], 0.5 * d["perimeter"], label=shape)
+        axes[2].plot(d["t"], d["vx"], label=shape)
+    if trav:
+        for ax, v in zip(axes, (trav["area"], 0.5 * trav["perimeter"], trav["k"])):
+            ax.axhline(v, color="k", ls="--", lw=1, label="traveling domain")
+    for ax, name in zip(axes, ("area", "half perimeter s0", "vx")):
+        ax.set_xlabel("t (scaled)")
+        ax.set_ylabel(f"{name} (scaled)")
+        ax.legend(fontsize=8)
+    fig.suptitle(f"four seed shapes, {method.upper()}: convergence to one traveling domain")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
