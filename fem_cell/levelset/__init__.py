@@ -14,6 +14,7 @@ Modules (arrays are ``(nx, ny)``, ij-indexed, negative inside the cell):
 """
 
 from .advect import advect_eno2, advect_normal, cfl_dt, eno2_rhs, godunov_norm, normal_rhs
+from .curvature_si import SemiImplicitCurvature
 from .contour import ContourSet, contour_set, zero_contours
 from .distance import signed_distance
 from .geometry import (
@@ -29,7 +30,10 @@ from .geometry import (
     perimeter_delta,
     perimeter_div_n,
 )
+from .extension import extend_from_boundary
 from .grid import Grid
+from .reinit import interface_displacement, reinitialize
+from .window import recenter, shift_array
 
 __all__ = [
     "Grid",
@@ -54,4 +58,10 @@ __all__ = [
     "ContourSet",
     "contour_set",
     "zero_contours",
+    "reinitialize",
+    "interface_displacement",
+    "extend_from_boundary",
+    "SemiImplicitCurvature",
+    "recenter",
+    "shift_array",
 ]

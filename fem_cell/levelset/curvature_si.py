@@ -1,0 +1,106 @@
+r"""Semi-implicit curvature motion (the linear splitting of Smereka 2003).
+
+Motion with ``V = V_rest - C2 kappa``, i.e. ``psi_t = C2 kappa |grad psi| - V_rest |grad psi|``,
+is advanced by::
+
+    (I - dt C2 L) psi^{n+1} = psi^n - dt C2 L psi^n + dt C2 (kappa |grad psi|)^n - dt V_rest |grad psi^n|
+
+with ``L`` the 5-point Laplacian. For a signed distance
+``kappa |grad psi| = L psi - psi_nn``, so the explicit remainder only holds
+the normal second derivative, and a Fourier analysis of the frozen-coefficient
+problem gives the amplification ``(1 + a|k|^2 - a k_t^2) / (1 + a|k|^2)`` in
+``(0, 1]`` (``a = dt C2``, ``k_t`` the tangential wave number): no step limit
+from the curvature term. The time step is then bounded only by the advective
+CFL of ``V_rest`` (:func:`fem_cell.levelset.advect.cfl_dt`), instead of the
+explicit limit ``dt <= h^2 / (4 C2)``. The price is first order in time (the
+splitting error ``dt^2 C2 L psi_t``).
+
+``kappa |grad psi|`` uses central differences,
+``(psi_xx psi_y^2 - 2 psi_x psi_y psi_xy + psi_yy psi_x^2) / |grad psi|^2``;
+``V_rest |grad psi|`` Godunov's ENO2 upwinding (forward Euler). At the grid
+edge both ``L`` and the curvature term use linearly extrapolated ghost nodes,
+so that the explicit and implicit Laplacians cancel exactly for a planar psi.
+
+``I - dt C2 L`` is factorised once (``scipy.sparse.linalg.splu``) per
+(grid, dt, C2); a step is two triangular solves (about 3 ms at 180 x 90).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.sparse.linalg import splu
+
+from .advect import godunov_norm
+from .geometry import _derivatives
+from .grid import Grid
+
+__all__ = ["SemiImplicitCurvature", "laplacian_matrix", "kappa_grad_norm"]
+
+
+def _second_difference_1d(n: int, h: float) -> sp.csr_matrix:
+    """(u_{k+1} - 2 u_k + u_{k-1}) / h^2 with linear-extrapolation ghosts: zero rows at both ends."""
+    main = np.full(n, -2.0)
+    off = np.ones(n - 1)
+    D = sp.diags([off, main, off], [-1, 0, 1], format="lil")
+    D[0, :] = 0.0
+    D[n - 1, :] = 0.0
+    return (D.tocsr() / h**2).tocsr()
+
+
+def laplacian_matrix(grid: Grid) -> sp.csr_matrix:
+    """5-point Laplacian on the nodes (C order ``i*ny + j``), linear-extrapolation ghosts at the edge."""
+    Dx = _second_difference_1d(grid.nx, grid.h)
+    Dy = _second_difference_1d(grid.ny, grid.h)
+    return (sp.kron(Dx, sp.identity(grid.ny)) + sp.kron(sp.identity(grid.nx), Dy)).tocsr()
+
+
+def kappa_grad_norm(psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
+    """``kappa |grad psi|`` by central differences (0 where ``grad psi = 0``)."""
+    px, py, pxx, pyy, pxy = _derivatives(psi, h, second=True)
+    g2 = px * px + py * py
+    num = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
+    ok = g2 > 1e-12 * max(float(np.mean(g2)), 1e-300)
+    return np.where(ok, num / np.where(ok, g2, 1.0), 0.0)
+
+
+class SemiImplicitCurvature:
+    """Semi-implicit stepper for ``psi_t + (V_rest - C2 kappa) |grad psi| = 0``.
+
+    Build once per ``(grid, dt, C2)``; then :meth:`step` costs two sparse
+    triangular solves plus the explicit terms.
+
+    Parameters
+    ----------
+    grid : Grid
+    dt : float
+        Time step (bounded by the advective CFL of ``V_rest`` only).
+    C2 : float
+        Curvature coefficient, ``>= 0``.
+    """
+
+    def __init__(self, grid: Grid, dt: float, C2: float):
+        if not dt > 0.0:
+            raise ValueError(f"dt must be positive, got {dt!r}")
+        if not C2 >= 0.0:
+            raise ValueError(f"C2 must be >= 0, got {C2!r}")
+        self.grid = grid
+        self.dt = float(dt)
+        self.C2 = float(C2)
+        self.L = laplacian_matrix(grid)
+        n = grid.nx * grid.ny
+        self._lu = splu((sp.identity(n, format="csr") - (self.dt * self.C2) * self.L).tocsc())
+
+    def step(self, psi: NDArray[np.float64], V_rest=None) -> NDArray[np.float64]:
+        """``psi^{n+1}`` from ``psi^n`` and the rest of the normal speed ``V_rest`` (nodes or scalar; ``None`` = 0)."""
+        g = self.grid
+        g.check(psi, "psi")
+        psi = np.asarray(psi, dtype=float)
+        a = self.dt * self.C2
+        flat = psi.ravel()
+        rhs = flat - a * (self.L @ flat) + a * kappa_grad_norm(psi, g.h).ravel()
+        if V_rest is not None:
+            v = np.broadcast_to(np.asarray(V_rest, dtype=float), g.shape)
+            rhs = rhs - self.dt * (v * godunov_norm(psi, v, g.h)).ravel()
+        return self._lu.solve(rhs).reshape(g.shape)

@@ -1,0 +1,129 @@
+"""Extension of a boundary speed to the grid nodes near the interface.
+
+The FE solver knows V_n at boundary points (the vertices of the polygon it
+meshed); the level set needs it at grid nodes. Each node in the band takes
+the value at its closest point on the boundary polygon: a
+``scipy.spatial.cKDTree`` query finds the nearest boundary vertex, the node
+is projected onto the two polygon edges at that vertex, and the value is
+interpolated linearly along the nearer edge. The result is constant along
+the normals of the boundary (``grad V . n = 0``, the natural extension),
+second order in the boundary spacing, and costs one tree query: about 2 ms
+for 180 x 90 nodes (``benchmarks/bench_levelset.py``).
+
+Why not ``skfmm.extension_velocities``: it extends values given at grid
+nodes next to the interface, so the boundary values would first have to be
+interpolated to those nodes (an extra first-order step), and it marches
+over the whole grid; the closest-point query uses the boundary data
+directly.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from .grid import Grid
+
+__all__ = ["extend_from_boundary", "closest_point_values"]
+
+
+def _as_polygons(points, values) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Concatenate polygon(s) and value(s); return pts, vals, prev and next vertex indices."""
+    if isinstance(points, np.ndarray) and points.ndim == 2:
+        points, values = [points], [values]
+    points, values = list(points), list(values)
+    if len(points) != len(values):
+        raise ValueError(f"got {len(points)} polygons but {len(values)} value arrays")
+    pts, vals, prv, nxt = [], [], [], []
+    off = 0
+    for k, (p, v) in enumerate(zip(points, values)):
+        p = np.asarray(p, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
+            raise ValueError(f"points[{k}] must be an (N, 2) array with N >= 2, got shape {p.shape}")
+        if v.shape != (len(p),):
+            raise ValueError(f"values[{k}] must have shape ({len(p)},) like its points, got {v.shape}")
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
+            raise ValueError(f"points[{k}] or values[{k}] has non-finite entries")
+        n = len(p)
+        idx = np.arange(n)
+        pts.append(p)
+        vals.append(v)
+        prv.append(off + (idx - 1) % n)
+        nxt.append(off + (idx + 1) % n)
+        off += n
+    return np.concatenate(pts), np.concatenate(vals), np.concatenate(prv), np.concatenate(nxt)
+
+
+def closest_point_values(query: NDArray[np.float64], points, values) -> NDArray[np.float64]:
+    """Values at the closest points on closed boundary polygon(s) of arbitrary ``(M, 2)`` query points.
+
+    ``points`` is an ordered closed polygon ``(N, 2)`` (or a list of them)
+    with ``values`` ``(N,)`` (or a list); values are interpolated linearly
+    along the polygon edges.
+    """
+    pts, vals, prv, nxt = _as_polygons(points, values)
+    q = np.asarray(query, dtype=float).reshape(-1, 2)
+    _, k = cKDTree(pts).query(q)
+    best_d = np.full(len(q), np.inf)
+    best_v = vals[k].copy()
+    for other in (prv[k], nxt[k]):
+        a, b = pts[k], pts[other]
+        e = b - a
+        ll = np.einsum("ij,ij->i", e, e)
+        t = np.where(ll > 0, np.einsum("ij,ij->i", q - a, e) / np.where(ll > 0, ll, 1.0), 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        d = np.sum((a + t[:, None] * e - q) ** 2, axis=1)
+        better = d < best_d
+        best_d = np.where(better, d, best_d)
+        best_v = np.where(better, (1.0 - t) * vals[k] + t * vals[other], best_v)
+    return best_v
+
+
+def extend_from_boundary(
+    grid: Grid,
+    psi: NDArray[np.float64],
+    points,
+    values,
+    band: float | None = None,
+    *,
+    fill: float = 0.0,
+) -> NDArray[np.float64]:
+    """Extend boundary values to the grid nodes by the closest-point rule.
+
+    Parameters
+    ----------
+    grid : Grid
+    psi : (nx, ny) array
+        Level set; selects the band.
+    points : (N, 2) array or list of (N, 2) arrays
+        Ordered closed boundary polygon(s) (e.g. the zero contour the FE mesh was built on).
+    values : (N,) array or list of (N,) arrays
+        The value at each boundary point (e.g. V_n).
+    band : float, optional
+        Half-width of the band in grid cells: only nodes with ``|psi| <= band h``
+        are filled, the others get ``fill``. ``None`` (default) fills every node.
+    fill : float
+        Value outside the band.
+
+    Returns
+    -------
+    numpy.ndarray
+        The extended field, shape ``(nx, ny)``.
+    """
+    grid.check(psi, "psi")
+    out = np.full(grid.shape, float(fill))
+    if band is None:
+        mask = np.ones(grid.shape, dtype=bool)
+    else:
+        if not band > 0:
+            raise ValueError(f"band must be positive (grid cells) or None, got {band!r}")
+        mask = np.abs(psi) <= band * grid.h
+    X, Y = grid.mesh()
+    q = np.column_stack([X[mask], Y[mask]])
+    if len(q):
+        out[mask] = closest_point_values(q, points, values)
+    return out

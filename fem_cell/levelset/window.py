@@ -1,0 +1,114 @@
+"""The moving window: shift the grid by whole cells to keep the cell centred.
+
+With ``grid.follow`` on, a long run needs no larger grid: whenever the
+centroid is at least ``threshold`` cells away from the grid centre, the grid
+moves by the whole number of cells nearest to that offset. Node values move
+with it unchanged (a whole-cell shift needs no interpolation, so it adds no
+error); the nodes that enter the window are filled by linear extrapolation
+along each axis from the last two nodes, which continues a signed distance
+exactly where it is planar, as it is far from the cell.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .grid import Grid
+
+__all__ = ["recenter", "shift_array"]
+
+_FILLS = ("linear", "edge")
+
+
+def shift_array(a: NDArray[np.float64], di: int, dj: int, fill: "str | float" = "linear") -> NDArray[np.float64]:
+    """``b[i, j] = a[i + di, j + dj]``; nodes outside ``a`` by ``fill``.
+
+    ``fill`` is ``"linear"`` (extrapolate along each axis from the last two
+    nodes), ``"edge"`` (copy the edge node) or a number.
+    """
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2 or min(a.shape) < 2:
+        raise ValueError(f"shift_array: a must be a 2D array with at least 2 nodes per axis, got shape {a.shape}")
+    if isinstance(fill, str) and fill not in _FILLS:
+        raise ValueError(f"fill must be one of {_FILLS} or a number, got {fill!r}")
+    out = a
+    for axis, d in ((0, int(di)), (1, int(dj))):
+        if d == 0:
+            continue
+        n = out.shape[axis]
+        k = np.arange(n) + d
+        kc = np.clip(k, 0, n - 1)
+        b = np.take(out, kc, axis=axis)
+        if isinstance(fill, str):
+            if fill == "linear":
+                lo = np.take(out, [1], axis=axis) - np.take(out, [0], axis=axis)
+                hi = np.take(out, [n - 1], axis=axis) - np.take(out, [n - 2], axis=axis)
+                shape = [1, 1]
+                shape[axis] = n
+                below = np.minimum(k, 0).reshape(shape).astype(float)
+                above = np.maximum(k - (n - 1), 0).reshape(shape).astype(float)
+                b = b + below * lo + above * hi
+        else:
+            outside = ((k < 0) | (k > n - 1))
+            idx = [slice(None), slice(None)]
+            idx[axis] = outside
+            b[tuple(idx)] = float(fill)
+        out = b
+    return np.array(out, dtype=float, copy=True)
+
+
+def recenter(
+    grid: Grid,
+    *args,
+    centroid: Sequence[float] | None = None,
+    threshold: float = 1.0,
+    fill: "str | float | Sequence" = "linear",
+) -> tuple[Grid, tuple[NDArray[np.float64], ...], tuple[int, int]]:
+    """Shift the grid by whole cells so that ``centroid`` is (nearly) at its centre.
+
+    Call as ``recenter(grid, psi, b, centroid)`` (arrays, then the centroid
+    last) or with ``centroid=`` as a keyword.
+
+    Parameters
+    ----------
+    grid : Grid
+    *args : (nx, ny) arrays, then the centroid ``(xc, yc)``
+        Fields on the grid to move with it.
+    centroid : (float, float), optional
+        Keyword alternative to the last positional argument.
+    threshold : float
+        Shift only along an axis where the centroid is at least this many
+        cells from the grid centre.
+    fill : "linear", "edge", a number, or one of these per array
+        How new nodes are filled (:func:`shift_array`); "linear" suits psi.
+
+    Returns
+    -------
+    (Grid, tuple of arrays, (di, dj))
+        The new grid, the shifted arrays (the inputs themselves when there
+        was no shift) and the shift in cells.
+    """
+    if centroid is None:
+        if not args:
+            raise ValueError("recenter: give the centroid (last positional argument or centroid=...)")
+        centroid, args = args[-1], args[:-1]
+    arrays = list(args[0]) if len(args) == 1 and isinstance(args[0], (list, tuple)) else list(args)
+    if len(np.shape(centroid)) != 1 or len(centroid) != 2 or not np.all(np.isfinite(centroid)):
+        raise ValueError(f"centroid must be a finite (xc, yc), got {centroid!r}")
+    for k, a in enumerate(arrays):
+        grid.check(a, f"array {k}")
+    fills = list(fill) if isinstance(fill, (list, tuple)) else [fill] * len(arrays)
+    if len(fills) != len(arrays):
+        raise ValueError(f"fill has {len(fills)} entries for {len(arrays)} arrays")
+    cx, cy = grid.center
+    shift = []
+    for off in ((centroid[0] - cx) / grid.h, (centroid[1] - cy) / grid.h):
+        shift.append(int(np.rint(off)) if abs(off) >= threshold else 0)
+    di, dj = shift
+    if di == 0 and dj == 0:
+        return grid, tuple(arrays), (0, 0)
+    moved = tuple(shift_array(a, di, dj, f) for a, f in zip(arrays, fills))
+    return grid.shifted(di, dj), moved, (di, dj)
