@@ -124,6 +124,23 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "(paper: alpha = 50)", **POSITIVE),
         "velocity_lag": Key("int", 100, "velocity from centroid differences over this many steps (paper: 100)",
                             check=lambda n: n >= 1, allowed="an integer >= 1"),
+        "reinit_subcell": Key("bool", True, "Russo-Smereka sub-cell fix in the reinitialisation (false: plain "
+                              "smoothed-sign SSO)"),
+        "ghost": Key("str", "snap", "ghost values of FTCS: 'snap' (linear extrapolation; a node closer than "
+                     "theta_min h to the boundary is interpolated), 'linear' (extrapolation with theta clamped "
+                     "at theta_min), 'node' (b = b0 at the outside node)", choices=("snap", "linear", "node")),
+        "theta_min": Key("float", 0.25, "smallest boundary fraction theta of the ghost extrapolation",
+                         check=lambda x: 0 < x <= 1, allowed="a number in (0, 1]"),
+        "gradb_outside": Key("str", "extend", "|grad b| at nodes outside the cell: 'extend' (constant along "
+                             "normals), 'b0' (b = b0 outside, same forward differences), 'zero'",
+                             choices=("extend", "b0", "zero")),
+        "extension_band": Key("float", 6.0, "width of the 'extend' band outside the cell, in grid cells",
+                              **POSITIVE),
+        "perimeter": Key("str", "paper", "perimeter in s0 = P/2: 'paper' (int div n dA) or 'contour' (length "
+                         "of the zero contour)", choices=("paper", "contour")),
+        "kappa_clip": Key("bool", True, "limit |kappa| to 1/h at the nodes (far from the boundary)"),
+        "blowup_tol": Key("float", 1e-6, "stop when max b > b0 (1 + blowup_tol) (maximum principle)",
+                          **POSITIVE),
     },
     "output": {
         "dir": Key("str", "out", "output folder (relative to the working directory); --out overrides"),
