@@ -1,0 +1,281 @@
+r"""The paper's section 3 method, one full step at a time: :class:`FDStepper`.
+
+One step from ``(psi^n, b^n)`` (all on the background grid)::
+
+    |grad b|^n   forward differences with ghost values       (fem_cell.fd.gradb)
+    b^{n+1}      FTCS (3.1) inside psi^n < 0                  (fem_cell.fd.ftcs)
+    n, phi       grad psi / |grad psi|, arctan2               (fem_cell.levelset.geometry)
+    kappa        div n                                        (")
+    P = 2 s0     int_Omega div n dA (the paper's)             (")
+    V            (2.6) at every node                          (fem_cell.model.normal_speed)
+    U = V n      psi^{n+1} by ENO2 + Heun                     (fem_cell.levelset.advect.advect_eno2)
+    every J steps: reinitialise psi in a band of alpha cells  (fem_cell.levelset.reinit)
+
+The choices where the paper is silent are the ``[method.fd]`` keys of the
+scene (see ``docs/fd_reference.md``). Stability of FTCS is checked every
+step: a non-finite b, or ``max b > b0 (1 + blowup_tol)`` (the maximum
+principle forbids ``b > b0``), raises :class:`~fem_cell.errors.SolverFailure`
+with the limit ``dt <= h^2/(4 f b0)`` and the dt used.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import SceneError, SolverFailure
+from ..levelset.advect import advect_eno2
+from ..levelset.contour import zero_contours
+from ..levelset.distance import signed_distance
+from ..levelset.geometry import (
+    area_subcell,
+    area_vertex_count,
+    centroid_area,
+    centroid_psi_weighted,
+    curvature,
+    normals,
+    perimeter_contour,
+    perimeter_div_n,
+)
+from ..levelset.grid import Grid
+from ..levelset.reinit import reinitialize
+from ..model import normal_speed
+from ..scene import Scene
+from .ftcs import ftcs_step, ghost_code, stable_dt_limit
+from .gradb import OUTSIDE, grad_b_forward
+
+__all__ = ["FDStepper", "FDOptions", "PERIMETERS"]
+
+log = logging.getLogger(__name__)
+
+#: Perimeter used for s0 = P/2 in V_n: the paper's divergence-theorem integral, or the zero contour's length.
+PERIMETERS = ("paper", "contour")
+
+#: Default dt = h^2 / (DT_FACTOR f b0), as in the paper.
+DT_FACTOR = 5.0
+
+
+class FDOptions:
+    """The ``[method.fd]`` settings, validated (see :data:`fem_cell.scene.SCHEMA`)."""
+
+    __slots__ = ("reinit_every", "reinit_band", "reinit_subcell", "velocity_lag", "ghost", "theta_min",
+                 "gradb_outside", "extension_band", "perimeter", "kappa_clip", "blowup_tol")
+
+    def __init__(self, values: dict):
+        defaults = dict(reinit_every=100, reinit_band=50.0, reinit_subcell=True, velocity_lag=100, ghost="snap",
+                        theta_min=0.25, gradb_outside="extend", extension_band=6.0, perimeter="paper",
+                        kappa_clip=True, blowup_tol=1e-6)
+        unknown = set(values) - set(defaults)
+        if unknown:
+            raise ValueError(f"unknown method.fd option(s) {sorted(unknown)}; allowed: {sorted(defaults)}")
+        for k, v in defaults.items():
+            setattr(self, k, values.get(k, v) if values.get(k, v) is not None else v)
+        ghost_code(self.ghost)
+        if self.gradb_outside not in OUTSIDE:
+            raise ValueError(f"method.fd.gradb_outside must be one of {list(OUTSIDE)}, got {self.gradb_outside!r}")
+        if self.perimeter not in PERIMETERS:
+            raise ValueError(f"method.fd.perimeter must be one of {list(PERIMETERS)}, got {self.perimeter!r}")
+        if not 0.0 < self.theta_min <= 1.0:
+            raise ValueError(f"method.fd.theta_min must be in (0, 1], got {self.theta_min!r}")
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__slots__}
+
+
+class FDStepper:
+    """The paper's finite-difference method as a :class:`fem_cell.timeloop.Stepper`.
+
+    Parameters
+    ----------
+    scene : Scene
+        The run; ``scene["method.fd.*"]`` selects the choices the paper leaves open.
+
+    Attributes
+    ----------
+    grid : Grid
+        Background grid (``scene.extent``, ``scene.h``).
+    psi, b : numpy.ndarray
+        Level set and actin density at time :attr:`t`, ``(nx, ny)``, ij-indexed.
+    """
+
+    name = "fd"
+
+    def __init__(self, scene: Scene):
+        if scene["grid.follow"]:
+            raise SceneError(f"{scene.source}: grid.follow = true: not supported by the fd method "
+                             "(the paper's grid is fixed); enlarge grid.extent instead")
+        fd = {k: v for k, v in scene.values.get("method.fd", {}).items()}
+        try:
+            self.opts = FDOptions(fd)
+        except ValueError as exc:
+            raise SceneError(f"{scene.source}: {exc}") from None
+        self.scene = scene
+        self.params = scene.params
+        self.grid = Grid.from_extent(scene.extent, scene.h)
+        self.h = self.grid.h
+        self.velocity_lag = int(self.opts.velocity_lag)
+        self.t = 0.0
+        self.steps = 0
+        self.psi = signed_distance(self.grid, scene.polygon)
+        self.b = np.full(self.grid.shape, self.params.b0)
+        self._b_new = np.empty_like(self.b)
+        self._gradb = np.zeros_like(self.b)
+        self._V = np.zeros_like(self.b)
+        self._P = math.nan
+        self._last_dt = math.nan
+        self._times = dict(gradb=0.0, ftcs=0.0, geometry=0.0, speed=0.0, advect=0.0, reinit=0.0, diagnostics=0.0)
+
+    # --- Stepper protocol -------------------------------------------------------------------------------------
+    def suggested_dt(self) -> float:
+        """The paper's ``h^2 / (5 f b0)`` (a fifth below the FTCS limit ``h^2/(4 f b0)``)."""
+        f = self.params.diffusion_factor
+        return self.h**2 / (DT_FACTOR * f * self.params.b0)
+
+    def advance(self, dt: float) -> float:
+        """One step of the paper's method; returns ``dt``."""
+        p, o, h = self.params, self.opts, self.h
+        if not dt > 0.0:
+            raise SolverFailure(f"fd: time step {dt!r} is not positive", t=self.t, step=self.steps)
+        clock = time.perf_counter
+        t0 = clock()
+        gradb = None
+        if p.solves_b:
+            gradb = grad_b_forward(self.b, self.psi, h, p.b0, ghost=o.ghost, theta_min=o.theta_min,
+                                   outside=o.gradb_outside, band=o.extension_band, out=self._gradb)
+            t1 = clock()
+            b_new, bmax, bad = ftcs_step(self.b, self.psi, h, dt, p.b0, p.gamma, p.diffusion_factor,
+                                         ghost=o.ghost, theta_min=o.theta_min, out=self._b_new)
+            t2 = clock()
+            self._times["gradb"] += t1 - t0
+            self._times["ftcs"] += t2 - t1
+            t0 = t2
+            if bad or bmax > p.b0 * (1.0 + o.blowup_tol):
+                self._blow_up(dt, bmax, bad)
+        nx_, ny_ = normals(self.psi, h)
+        phi = np.arctan2(ny_, nx_)
+        kappa = curvature(self.psi, h, clip=o.kappa_clip)
+        self._P = self._perimeter(self.psi)
+        t1 = clock()
+        V = normal_speed(p, phi, kappa, self._P, gradb)
+        t2 = clock()
+        psi = advect_eno2(self.psi, V * nx_, V * ny_, h, dt)
+        t3 = clock()
+        self._times["geometry"] += t1 - t0
+        self._times["speed"] += t2 - t1
+        self._times["advect"] += t3 - t2
+        self._V = V
+        self.steps += 1
+        if self.steps % o.reinit_every == 0:
+            if not np.isfinite(psi).all():
+                raise SolverFailure(f"fd: the level set became non-finite at t = {self.t + dt:.6g} "
+                                    f"(step {self.steps}); reduce time.dt (used {dt:.4g})",
+                                    t=self.t + dt, step=self.steps)
+            psi = reinitialize(psi, h, band=o.reinit_band, subcell=o.reinit_subcell)
+            self._times["reinit"] += clock() - t3
+        self.psi = psi
+        if p.solves_b:
+            self.b, self._b_new = self._b_new, self.b
+        self.t += dt
+        self._last_dt = dt
+        return dt
+
+    def diagnostics(self) -> dict[str, float]:
+        """Area (the paper's vertex count), perimeter (the paper's ``int div n``), psi-weighted centroid.
+
+        Extra columns: ``area_subcell``, ``perimeter_contour``, the area
+        centroid ``xa, ya``, ``bmin`` and ``max_gradb_boundary`` (the largest
+        |grad b| at nodes next to the boundary) and ``maxV``.
+        """
+        t0 = time.perf_counter()
+        psi, g = self.psi, self.grid
+        xc, yc = centroid_psi_weighted(psi, g)
+        xa, ya = centroid_area(psi, g)
+        inside = psi < 0.0
+        d = {
+            "area": area_vertex_count(psi, g),
+            "perimeter": perimeter_div_n(psi, g),
+            "xc": xc,
+            "yc": yc,
+            "area_subcell": area_subcell(psi, g),
+            "perimeter_contour": perimeter_contour(psi, g),
+            "xa": xa,
+            "ya": ya,
+            "bmin": float(self.b[inside].min()) if inside.any() else math.nan,
+            "max_gradb_boundary": float(self._gradb[inside & (psi > -1.5 * self.h)].max(initial=0.0)),
+            "maxV": float(np.abs(self._V).max()),
+        }
+        self._times["diagnostics"] += time.perf_counter() - t0
+        return d
+
+    def boundary(self) -> NDArray[np.float64]:
+        """The outer zero contour of psi, ``(N, 2)``, counter-clockwise."""
+        cs = zero_contours(self.psi, self.grid)
+        if not cs:
+            raise SolverFailure(f"fd: the cell vanished (no zero contour) at t = {self.t:.6g}", t=self.t,
+                                step=self.steps)
+        return cs[0]
+
+    def write_fields(self, out_dir: Path, index: int) -> list[Path]:
+        """``fd_NNNN.vti`` (VTK ImageData: psi, b, grad_b, V) plus its entry in ``fd.pvd``."""
+        from ..io import PVDCollection, write_image_vti
+
+        out_dir = Path(out_dir)
+        f = write_image_vti(out_dir / f"fd_{index:04d}.vti", (self.grid.x0, self.grid.y0), self.h,
+                            {"psi": self.psi, "b": self.b, "grad_b": self._gradb, "V": self._V})
+        PVDCollection(out_dir / "fd.pvd").add(self.t, f)
+        return [f]
+
+    def stage_times(self) -> dict[str, float]:
+        """Seconds spent per stage so far."""
+        return dict(self._times)
+
+    def save_state(self, path: Path) -> None:
+        """``psi``, ``b``, ``t``, ``steps`` and the grid, as npz (read back by :func:`load_stepper`)."""
+        np.savez(Path(path), psi=self.psi, b=self.b, t=self.t, steps=self.steps,
+                 grid=np.array([self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny]))
+
+    def load_state(self, path: Path) -> None:
+        """Restore the state written by :meth:`save_state` (same grid)."""
+        with np.load(Path(path)) as z:
+            g = z["grid"]
+            if not np.allclose(g, [self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny]):
+                raise SceneError(f"{path}: the checkpoint's grid {g.tolist()} differs from the scene's")
+            self.psi = z["psi"].copy()
+            self.b = z["b"].copy()
+            self.t = float(z["t"])
+            self.steps = int(z["steps"])
+
+    # --- helpers ----------------------------------------------------------------------------------------------
+    def _perimeter(self, psi: NDArray[np.float64]) -> float:
+        if self.opts.perimeter == "paper":
+            P = perimeter_div_n(psi, self.h)
+        else:
+            P = perimeter_contour(psi, self.grid)
+        if not (P > 0.0 and math.isfinite(P)):
+            raise SolverFailure(f"fd: the perimeter became {P!r} at t = {self.t:.6g} (step {self.steps}): "
+                                "the cell vanished or the level set blew up", t=self.t, step=self.steps)
+        return P
+
+    def _blow_up(self, dt: float, bmax: float, bad: int) -> None:
+        p = self.params
+        limit = stable_dt_limit(self.h, p.b0, p.diffusion_factor)
+        what = (f"{bad} non-finite values of b" if bad else
+                f"max b = {bmax:.8g} > b0 = {p.b0:g} (the maximum principle forbids b > b0)")
+        ratio = self.h**2 / (dt * p.diffusion_factor * p.b0)
+        raise SolverFailure(
+            f"fd: FTCS blew up at t = {self.t:.6g} (step {self.steps + 1}): {what}. The scheme is stable only for "
+            f"dt <= h^2/(4 f b0) = {limit:.6g} (h = {self.h:.6g}, f = {p.diffusion_factor:g}, b0 = {p.b0:g}); this "
+            f"run used dt = {dt:.6g} = h^2/({ratio:.3g} f b0). Set time.dt <= {limit:.6g} (the default is "
+            f"h^2/(5 f b0) = {self.suggested_dt():.6g})", t=self.t, step=self.steps)
+
+
+def load_stepper(scene: Scene, path: Path) -> FDStepper:
+    """A stepper for ``scene`` restored from a checkpoint written by :meth:`FDStepper.save_state`."""
+    st = FDStepper(scene)
+    st.load_state(path)
+    return st
