@@ -13,7 +13,8 @@ curvature ``kappa``         ``div n`` = ``(psi_xx psi_y^2 - 2 psi_x psi_y psi_xy
 area (paper)                ``h^2 sum m_ij / 4``, ``m`` = vertices inside a cell    1 (noisy)
 area (sub-cell)             exact area of ``psi < 0`` for the piecewise-linear      2
                             interpolant on two triangles per cell
-perimeter (paper)           ``int (1 - H_eps(psi)) div n dA`` (divergence thm.)     1
+perimeter (paper)           ``int (1 - H_eps(psi)) div n dA`` (divergence thm.)     2 (measured)
+perimeter (delta)           ``int delta_eps(psi) |grad psi| dA``                    1.7 (measured)
 perimeter (contour)         length of the marching-squares zero contour            2
 centroid (paper)            ``int_Omega x psi dA / int_Omega psi dA``               2 (*)
 centroid (area)             area centroid of ``psi < 0`` (sub-cell, as the area)   2
@@ -22,9 +23,11 @@ centroid (area)             area centroid of ``psi < 0`` (sub-cell, as the area)
 (*) the psi-weighted centroid is a *different point* from the area centroid
 for a non-symmetric shape (it weights depth); it converges at order 2 to its
 own continuum value. ``H_eps`` is the smoothed Heaviside of Osher & Fedkiw
-(1.22), ``eps = 1.5 h``; the paper's perimeter is first order because the
-central-difference ``div n`` is not resolved at the medial axis (the kink of
-the distance function) and that region carries an O(h) error.
+(1.22), ``eps = 1.5 h``. For the paper's perimeter ``div n`` is taken
+literally (central differences of ``n``): across the medial axis, where the
+distance function has a kink, ``n`` jumps and its discrete divergence picks
+up the singular part of ``div n`` that the divergence theorem needs; measured
+on an ellipse the result converges at order 2 (``docs/levelset.md``).
 
 At the grid edge first and second differences use linearly extrapolated
 ghost nodes (one-sided first differences); the interface is kept away from
@@ -252,8 +255,8 @@ def perimeter_div_n(psi: NDArray[np.float64], grid: Grid | float, *, eps: float 
 
     ``H_eps`` is :func:`smoothed_heaviside` with half-width ``eps`` grid
     cells; for a circle this is exact in the continuum (``H_eps - 1/2`` is
-    odd), and the smoothing removes the O(1)-per-cell noise of a sharp cut.
-    First order (the medial axis). ``eps = 0`` gives the sharp nodal sum over
+    odd), and the smoothing removes the O(h) noise of a sharp cut (measured
+    order 2 on an ellipse). ``eps = 0`` gives the sharp nodal sum over
     ``psi < 0``.
     """
     h = spacing(grid)
@@ -268,7 +271,7 @@ def perimeter_div_n(psi: NDArray[np.float64], grid: Grid | float, *, eps: float 
 
 
 def perimeter_delta(psi: NDArray[np.float64], grid: Grid | float, *, eps: float = 1.5) -> float:
-    """Perimeter ``int delta_eps(psi) |grad psi| dA`` (``eps`` in grid cells), second order for a signed distance."""
+    """Perimeter ``int delta_eps(psi) |grad psi| dA`` (``eps`` in grid cells); measured order 1.7."""
     h = spacing(grid)
     px, py = _derivatives(psi, h)
     return float(h * h * np.sum(smoothed_delta(psi, eps * h) * np.hypot(px, py)))
