@@ -4,9 +4,9 @@ One step from ``(psi^n, b^n)`` (all on the background grid)::
 
     |grad b|^n   forward differences with ghost values       (fem_cell.fd.gradb)
     b^{n+1}      FTCS (3.1) inside psi^n < 0                  (fem_cell.fd.ftcs)
-    n, phi       grad psi / |grad psi|, arctan2               (fem_cell.levelset.geometry)
-    kappa        div n                                        (")
-    P = 2 s0     int_Omega div n dA (the paper's)             (")
+    n, phi       grad psi / |grad psi|, arctan2               (the formulas of fem_cell.levelset.geometry,
+    kappa        div n                                         evaluated in one compiled pass by
+    P = 2 s0     int_Omega div n dA (the paper's)              fem_cell.fd.geometry_pass)
     V            (2.6) at every node                          (fem_cell.model.normal_speed)
     U = V n      psi^{n+1} by ENO2 + Heun                     (fem_cell.levelset.advect.advect_eno2)
     every J steps: reinitialise psi in a band of alpha cells  (fem_cell.levelset.reinit)
@@ -37,8 +37,6 @@ from ..levelset.geometry import (
     area_vertex_count,
     centroid_area,
     centroid_psi_weighted,
-    curvature,
-    normals,
     perimeter_contour,
     perimeter_div_n,
 )
@@ -46,6 +44,7 @@ from ..levelset.grid import Grid
 from ..levelset.reinit import reinitialize
 from ..model import normal_speed
 from ..scene import Scene
+from .geometry_pass import paper_geometry
 from .ftcs import ftcs_step, ghost_code, stable_dt_limit
 from .gradb import OUTSIDE, grad_b_forward
 
@@ -126,6 +125,7 @@ class FDStepper:
         self._b_new = np.empty_like(self.b)
         self._gradb = np.zeros_like(self.b)
         self._V = np.zeros_like(self.b)
+        self._geo = tuple(np.empty_like(self.b) for _ in range(4))
         self._P = math.nan
         self._last_dt = math.nan
         self._times = dict(gradb=0.0, ftcs=0.0, geometry=0.0, speed=0.0, advect=0.0, reinit=0.0, diagnostics=0.0)
@@ -156,10 +156,8 @@ class FDStepper:
             t0 = t2
             if bad or bmax > p.b0 * (1.0 + o.blowup_tol):
                 self._blow_up(dt, bmax, bad)
-        nx_, ny_ = normals(self.psi, h)
-        phi = np.arctan2(ny_, nx_)
-        kappa = curvature(self.psi, h, clip=o.kappa_clip)
-        self._P = self._perimeter(self.psi)
+        nx_, ny_, phi, kappa, P = paper_geometry(self.psi, h, clip=o.kappa_clip, out=self._geo)
+        self._P = self._perimeter(P)
         t1 = clock()
         V = normal_speed(p, phi, kappa, self._P, gradb)
         t2 = clock()
@@ -251,11 +249,8 @@ class FDStepper:
             self.steps = int(z["steps"])
 
     # --- helpers ----------------------------------------------------------------------------------------------
-    def _perimeter(self, psi: NDArray[np.float64]) -> float:
-        if self.opts.perimeter == "paper":
-            P = perimeter_div_n(psi, self.h)
-        else:
-            P = perimeter_contour(psi, self.grid)
+    def _perimeter(self, P_paper: float) -> float:
+        P = P_paper if self.opts.perimeter == "paper" else perimeter_contour(self.psi, self.grid)
         if not (P > 0.0 and math.isfinite(P)):
             raise SolverFailure(f"fd: the perimeter became {P!r} at t = {self.t:.6g} (step {self.steps}): "
                                 "the cell vanished or the level set blew up", t=self.t, step=self.steps)
