@@ -130,6 +130,7 @@ class ActinSolver:
         self.cell_mesh: CellMesh | None = None
         self.dt_prev: float | None = None  # step size that produced b1 from b2
         self._have_b2 = False
+        self._flux: BoundaryFlux | None = None
         self._A = self._F = self._du = None
         self._ksp = PETSc.KSP().create(PETSc.COMM_SELF)
         self._ksp.setType("preonly")
@@ -183,6 +184,7 @@ class ActinSolver:
             info = TransferInfo(omass, self._mass(self.b1), oarea, self._area, int((~inside).sum()))
         self.b.x.array[:] = self.b1.x.array
         self.b.x.array[self.bdofs] = self.params.b0
+        self._flux = None
         return info
 
     def _make_forms(self) -> None:
@@ -278,13 +280,20 @@ class ActinSolver:
         self.c_t.value = 1.0 / dt
         self.k.value = 0.0
         self.b.x.array[:] = self.b1.x.array if guess is None else guess
+        self._flux = None
         info = self._newton()
         if info.converged:
             self._last_dt = dt
         return info
 
     def advance_levels(self) -> None:
-        """Accept the step: ``b2 <- b1``, ``b1 <- b``."""
+        """Accept the step: ``b2 <- b1``, ``b1 <- b``.
+
+        The boundary flux of the accepted step is computed first (it needs
+        the old levels in the residual) and kept for :meth:`flux`.
+        """
+        if self._flux is None:
+            self._flux = self.flux()
         self.b2.x.array[:] = self.b1.x.array
         self.b1.x.array[:] = self.b.x.array
         self._have_b2 = self.scheme == "bdf2"
@@ -304,10 +313,16 @@ class ActinSolver:
         if b_init is not None:
             vals = b_init.x.array if hasattr(b_init, "x") else np.asarray(b_init, dtype=float)
             self.b.x.array[:] = vals
+        self._flux = None
         return self._newton()
 
     def flux(self) -> BoundaryFlux:
-        """``|grad b|`` on the boundary of the current ``b`` (residual-based, lumped)."""
+        """``|grad b|`` on the boundary of the current ``b`` (residual-based, lumped).
+
+        After :meth:`advance_levels` this is the flux of the accepted step.
+        """
+        if self._flux is not None:
+            return self._flux
         return boundary_flux(self.F_form, self._bmass_form, self.b, self.cell_mesh,
                              self.params.b0, self.params.diffusion_factor, self._F)
 

@@ -51,11 +51,15 @@ class BoundaryFlux(NamedTuple):
     grad_b : (K,) ndarray
         ``|grad b| = |d b / d n|``.
     integral : float
-        ``integral of (d b / d n) ds`` over the boundary (consistent sum).
+        ``integral of (d b / d n) ds`` over the boundary (consistent sum; this
+        is the one the mass balance of b needs).
     dbdn : (K,) ndarray
         Signed normal derivative ``d b / d n``.
     arclength : (K,) ndarray
         Arc-length position of each point along the boundary spline.
+    weights : (K,) ndarray
+        Lumped boundary mass ``integral of phi_i ds`` (quadrature weights:
+        ``sum(weights * g)`` integrates a boundary field ``g``).
     """
 
     points: NDArray[np.float64]
@@ -64,6 +68,12 @@ class BoundaryFlux(NamedTuple):
     integral: float
     dbdn: NDArray[np.float64]
     arclength: NDArray[np.float64]
+    weights: NDArray[np.float64]
+
+    @property
+    def abs_integral(self) -> float:
+        """``integral of |grad b| ds`` by the lumped weights (the flux term of ``integral V_n ds``)."""
+        return float(np.dot(self.weights, self.grad_b))
 
 
 def ordered_boundary_points(cell_mesh: CellMesh, degree: int) -> tuple[NDArray, NDArray, NDArray]:
@@ -136,4 +146,4 @@ def boundary_flux(F_form: Any, bmass_form: Any, b: Any, cell_mesh: CellMesh, b0:
     dofs = bdofs[idx]
     dbdn = r[dofs] / (f * b0 * mass[dofs])
     integral = float(r[bdofs].sum() / (f * b0))
-    return BoundaryFlux(pts.copy(), normals, np.abs(dbdn), integral, dbdn, s)
+    return BoundaryFlux(pts.copy(), normals, np.abs(dbdn), integral, dbdn, s, mass[dofs])

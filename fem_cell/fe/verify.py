@@ -1,0 +1,179 @@
+"""Convergence studies of the FE core against exact solutions (tests import these).
+
+Run ``python -m fem_cell.fe.verify`` to print the tables of ``docs/fe_solver.md``.
+
+* :func:`steady_disk_errors`: the disk at rest against :func:`~fem_cell.fe.exact.radial_steady`;
+* :func:`moving_disk_errors`: :class:`~fem_cell.fe.exact.ShrinkingDisk` on its
+  prescribed circle ``R(t)``, remeshed every step, b transferred each time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from typing import NamedTuple
+
+import numpy as np
+import ufl
+from dolfinx import fem
+
+from .. import fenics
+from ..actin import ActinSolver
+from ..model import ModelParams
+from ..remesh import mesh_polygon
+from .exact import ShrinkingDisk, circle, radial_steady
+
+__all__ = ["Errors", "l2_error", "steady_disk_errors", "moving_disk_errors", "observed_rate", "table"]
+
+
+class Errors(NamedTuple):
+    """Errors of one run.
+
+    Attributes
+    ----------
+    h : float
+        Mesh size.
+    b_l2 : float
+        ``||b_h - b||_{L2}`` (reference interpolated at degree + 2, raised quadrature).
+    flux_max : float
+        ``max |grad b|`` relative error over the boundary dofs.
+    flux_rms : float
+        Boundary-weighted RMS relative error of ``|grad b|``.
+    flux_int : float
+        Relative error of ``integral of d b / d n ds``.
+    cells : int
+    seconds : float
+    """
+
+    h: float
+    b_l2: float
+    flux_max: float
+    flux_rms: float
+    flux_int: float
+    cells: int
+    seconds: float
+
+
+def l2_error(u, exact, degree_raise: int = 2) -> float:
+    """``||u - exact||_{L2}`` with ``exact`` interpolated at degree ``p + degree_raise``."""
+    V = u.function_space
+    p = V.ufl_element().degree()
+    W = fenics.function_space(V.mesh, "Lagrange", p + degree_raise)
+    ue = fem.Function(W)
+    ue.interpolate(exact)
+    dx = ufl.dx(metadata={"quadrature_degree": 2 * (p + degree_raise) + 2})
+    return math.sqrt(abs(fem.assemble_scalar(fenics.form((u - ue) ** 2 * dx))))
+
+
+def _flux_errors(fl, g_exact: float, integral_exact: float) -> tuple[float, float, float]:
+    rel = fl.grad_b / g_exact - 1.0
+    rms = math.sqrt(float(np.dot(fl.weights, rel**2) / fl.weights.sum()))
+    return float(np.abs(rel).max()), rms, abs(fl.integral / integral_exact - 1.0)
+
+
+def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5,
+                       params: ModelParams | None = None) -> Errors:
+    """The disk at rest: FE (degree, geometry order) vs the 1D radial solution."""
+    p = params or ModelParams()
+    t0 = time.perf_counter()
+    ref = radial_steady(R, p.b0, p.gamma, p.diffusion_factor)
+    cm = mesh_polygon(circle(R), h, order=order)
+    solver = ActinSolver(p, degree=degree)
+    solver.set_mesh(cm)
+    info = solver.solve_steady()
+    if not info.converged:
+        raise RuntimeError(f"Newton failed on the disk at h={h}: {info}")
+    fl = solver.flux()
+    e = l2_error(solver.b, lambda x: ref.b(np.minimum(np.hypot(x[0], x[1]), R)))
+    fmax, frms, fint = _flux_errors(fl, ref.grad_b, 2 * math.pi * R * ref.grad_b)
+    out = Errors(h, e, fmax, frms, fint, cm.num_cells, time.perf_counter() - t0)
+    solver.close()
+    return out
+
+
+def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, scheme: str = "bdf1",
+                       t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None) -> Errors:
+    """The exact shrinking disk on its prescribed circle, remeshed every step.
+
+    Starts from the exact b at ``t0`` and takes ``nsteps`` equal steps to
+    ``t1``; the errors are those at ``t1``.
+    """
+    d = disk or ShrinkingDisk()
+    p = ModelParams(b0=d.b0, gamma=d.gamma, flux_form="half")
+    start = time.perf_counter()
+    dt = (t1 - t0) / nsteps
+    solver = ActinSolver(p, degree=degree, scheme=scheme)
+    cm = mesh_polygon(circle(d.R(t0)), h, order=order)
+    solver.set_mesh(cm)
+    solver.b1.interpolate(d.b_xy(t0))
+    t = t0
+    for n in range(nsteps):
+        t = t0 + (n + 1) * dt
+        cm = mesh_polygon(circle(d.R(t)), h, order=order)
+        solver.set_mesh(cm)
+        info = solver.step(dt)
+        if not info.converged:
+            raise RuntimeError(f"Newton failed at t={t}: {info}")
+        solver.advance_levels()
+    fl = solver.flux()
+    R, g = d.R(t), d.grad_b(t)
+    e = l2_error(solver.b, d.b_xy(t))
+    # b > b0 inside: d b / d n = -|grad b|, so the integral is -2 pi R g.
+    fmax, frms, fint = _flux_errors(fl, g, -2 * math.pi * R * g)
+    out = Errors(h, e, fmax, frms, fint, cm.num_cells, time.perf_counter() - start)
+    solver.close()
+    return out
+
+
+def observed_rate(hs, errs) -> float:
+    """Least-squares slope of ``log(err)`` against ``log(h)``."""
+    return float(np.polyfit(np.log(np.asarray(hs)), np.log(np.asarray(errs)), 1)[0])
+
+
+def table(rows: list[Errors], title: str) -> str:
+    """Markdown table of errors with the observed rates between levels and overall."""
+    cols = ("b_l2", "flux_max", "flux_rms", "flux_int")
+    lines = [f"**{title}**", "", "| h | cells | " + " | ".join(f"{c} | rate" for c in cols) + " | s |",
+             "|---" * (3 + 2 * len(cols)) + "|"]
+    for i, r in enumerate(rows):
+        cells = []
+        for c in cols:
+            v = getattr(r, c)
+            rate = "" if i == 0 else f"{math.log(getattr(rows[i - 1], c) / v) / math.log(rows[i - 1].h / r.h):.2f}"
+            cells.append(f"{v:.3e} | {rate}")
+        lines.append(f"| {r.h:g} | {r.cells} | " + " | ".join(cells) + f" | {r.seconds:.1f} |")
+    hs = [r.h for r in rows]
+    lines.append("| lsq rate | | " + " | ".join(f"| {observed_rate(hs, [getattr(r, c) for r in rows]):.2f}"
+                                                 for c in cols) + " | |")
+    return "\n".join(lines)
+
+
+STEADY_HS = (0.1, 0.05, 0.025, 0.0125)
+#: (label, degree, geometry order)
+STEADY_CASES = (("P1, straight", 1, 1), ("P2, straight", 2, 1), ("P2, curved (order 2)", 2, 2))
+#: moving disk: (label, degree, order, scheme, hs, nsteps at the coarsest h); dt = 0.2 / nsteps
+MOVING_CASES = (
+    ("P1 BDF1 dt = h", 1, 1, "bdf1", (0.1, 0.05, 0.025, 0.0125, 0.00625), 2),
+    ("P1 BDF2 dt = h", 1, 1, "bdf2", (0.1, 0.05, 0.025, 0.0125, 0.00625), 2),
+    ("P2 curved BDF2 dt = h/2", 2, 2, "bdf2", (0.2, 0.1, 0.05, 0.025, 0.0125), 2),
+)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="drop the finest level")
+    args = ap.parse_args(argv)
+    for label, deg, order in STEADY_CASES:
+        hs = STEADY_HS[:-1] if args.quick else STEADY_HS
+        print(table([steady_disk_errors(h, deg, order) for h in hs], f"Disk at rest, R = 0.5, paper parameters, {label}"))
+        print()
+    for label, deg, order, scheme, hs, n0 in MOVING_CASES:
+        hs = hs[:-1] if args.quick else hs
+        rows = [moving_disk_errors(h, n0 * 2**i, deg, order, scheme) for i, h in enumerate(hs)]
+        print(table(rows, f"Shrinking disk t = 0.3 -> 0.5, {label}"))
+        print()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,215 @@
+"""The actin solver: Newton, time schemes, transfer between meshes, convergence to exact solutions.
+
+Rates and error bounds come from the tables of ``docs/fe_solver.md``
+(``python -m fem_cell.fe.verify``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fem_cell.actin import ActinSolver, solve_steady
+from fem_cell.fe.exact import circle
+from fem_cell.fe.verify import STEADY_HS, moving_disk_errors, observed_rate, steady_disk_errors
+from fem_cell.model import ModelParams
+from fem_cell.remesh import mesh_polygon
+
+
+def _rate(rows, field):
+    return observed_rate([r.h for r in rows], [getattr(r, field) for r in rows])
+
+
+@pytest.fixture(scope="module")
+def steady_p1():
+    return [steady_disk_errors(h, 1, 1) for h in STEADY_HS]
+
+
+@pytest.fixture(scope="module")
+def steady_p2_curved():
+    return [steady_disk_errors(h, 2, 2) for h in STEADY_HS]
+
+
+def test_steady_disk_p1_b_second_order(steady_p1):
+    rate = _rate(steady_p1, "b_l2")
+    assert rate >= 2 - 0.2, f"observed L2 rate {rate:.2f}: {steady_p1}"
+    assert steady_p1[-1].b_l2 < 2e-5  # measured 8.9e-6
+
+
+def test_steady_disk_p1_flux_first_order(steady_p1):
+    """Straight-sided meshes: the boundary flux is first order (pointwise), its integral second."""
+    for field, expected, bound in (("flux_max", 1, 2e-3), ("flux_rms", 1, 6e-4), ("flux_int", 2, 2e-4)):
+        rate = _rate(steady_p1, field)
+        assert rate >= expected - 0.2, f"{field}: observed rate {rate:.2f}: {steady_p1}"
+        assert getattr(steady_p1[-1], field) < bound, f"{field}: {steady_p1[-1]}"
+
+
+def test_steady_disk_p2_curved(steady_p2_curved):
+    """P2 on order-2 meshes: b third order in L2, flux second order."""
+    rows = steady_p2_curved
+    for field, expected, bound in (("b_l2", 3, 4e-9), ("flux_max", 2, 1.5e-4), ("flux_rms", 2, 7e-5)):
+        rate = _rate(rows, field)
+        assert rate >= expected - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
+        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+
+
+def test_moving_disk_p2_curved_bdf2_second_order():
+    """Exact shrinking disk, remeshed every step, dt = h/2: second order in b and in the flux."""
+    hs = (0.2, 0.1, 0.05, 0.025)
+    rows = [moving_disk_errors(h, 2 * 2**i, degree=2, order=2, scheme="bdf2") for i, h in enumerate(hs)]
+    for field, bound in (("b_l2", 1.5e-4), ("flux_max", 7e-3)):
+        rate = _rate(rows, field)
+        assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
+        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+
+
+def test_moving_disk_p1_bdf1_first_order_preasymptotic():
+    """P1 BDF1, dt = h: first order; at these coarse levels the measured rate is 0.77-0.84
+    (the per-level rates rise 0.73, 0.84, 0.92 toward 1, docs/fe_solver.md), so 0.7 is asserted here
+    and the asymptotic >= 0.8 on finer levels in the slow tier."""
+    hs = (0.1, 0.05, 0.025, 0.0125)
+    rows = [moving_disk_errors(h, 2 * 2**i) for i, h in enumerate(hs)]
+    for field, bound in (("b_l2", 6e-4), ("flux_max", 6e-2)):
+        rate = _rate(rows, field)
+        assert rate >= 0.7, f"{field}: observed rate {rate:.2f}: {rows}"
+        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+
+
+@pytest.mark.slow
+def test_moving_disk_p1_bdf1_first_order_asymptotic():
+    hs = (0.05, 0.025, 0.0125, 0.00625)
+    rows = [moving_disk_errors(h, 4 * 2**i) for i, h in enumerate(hs)]
+    for field, bound in (("b_l2", 3e-4), ("flux_max", 3e-2)):
+        rate = _rate(rows, field)
+        assert rate >= 1 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
+        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+
+
+@pytest.mark.slow
+def test_moving_disk_p2_curved_bdf2_fine():
+    hs = (0.1, 0.05, 0.025, 0.0125)
+    rows = [moving_disk_errors(h, 4 * 2**i, degree=2, order=2, scheme="bdf2") for i, h in enumerate(hs)]
+    for field in ("b_l2", "flux_max"):
+        rate = _rate(rows, field)
+        assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
+
+
+@pytest.fixture(scope="module")
+def disk_mesh():
+    return mesh_polygon(circle(0.5), 0.1)
+
+
+def _time_errors(scheme, disk_mesh, steps_list, T=0.2):
+    """Fixed mesh, b(0) = b0 + a bump: errors against a 512-step BDF2 reference at T."""
+    p = ModelParams()
+
+    def run(n):
+        s = ActinSolver(p, 1, scheme)
+        s.set_mesh(disk_mesh)
+        s.b1.interpolate(lambda x: p.b0 - 5.0 * (0.25 - x[0] ** 2 - x[1] ** 2))
+        for _ in range(n):
+            info = s.step(T / n)
+            assert info.converged, info
+            s.advance_levels()
+        out = s.b.x.array.copy()
+        s.close()
+        return out
+
+    ref = run(512) if scheme == "bdf2" else None
+    return [run(n) for n in steps_list], ref
+
+
+@pytest.mark.parametrize("scheme, expected", [("bdf1", 1), ("bdf2", 2)])
+def test_time_order_on_fixed_mesh(scheme, expected, disk_mesh):
+    steps = [8, 16, 32, 64]
+    sols, _ = _time_errors(scheme, disk_mesh, steps)
+    ref, _ = _time_errors("bdf2", disk_mesh, [512])
+    errs = [np.abs(u - ref[0]).max() for u in sols]
+    rate = observed_rate([1 / n for n in steps], errs)
+    assert rate >= expected - 0.2, f"{scheme}: observed rate {rate:.2f}, errors {errs}"
+
+
+def test_newton_converges_quickly_and_reports(disk_mesh):
+    p = ModelParams()
+    b, info = solve_steady(disk_mesh, p)
+    assert info.converged and info.reason == "converged" and info.iterations <= 4, info
+    assert np.all(b.x.array <= p.b0 + 1e-12) and b.x.array.min() > 19.9
+    s = ActinSolver(p, 1, max_it=1)
+    s.set_mesh(disk_mesh)
+    bad = s.solve_steady()
+    assert not bad.converged and bad.reason == "max_it"
+
+
+def test_full_flux_form_is_half_with_half_gamma(disk_mesh):
+    """f Laplacian(b^2/2) = gamma b: f = 2 ("full") with gamma equals f = 1 with gamma / 2."""
+    b_full, _ = solve_steady(disk_mesh, ModelParams(flux_form="full", gamma=1.0))
+    b_half, _ = solve_steady(disk_mesh, ModelParams(flux_form="half", gamma=0.5))
+    assert np.abs(b_full.x.array - b_half.x.array).max() < 1e-10
+    # the flux is |grad b| (not f b0 |grad b|): the same in both
+    assert np.allclose(b_full.solver.flux().grad_b, b_half.solver.flux().grad_b, rtol=1e-8)
+
+
+def test_advection_term_carries_depletion_to_the_rear(disk_mesh):
+    """f div(b grad b) + k b_x - gamma b = 0: in the frame moving with +k the actin flows
+    toward -x, so the depleted region (b0 - b) lies behind (x < 0), mirrored for -k."""
+    import ufl
+    from dolfinx import fem
+
+    from fem_cell import fenics
+
+    p = ModelParams()
+
+    def deficit_centroid(k):
+        b, info = solve_steady(disk_mesh, p, k=k)
+        assert info.converged, info
+        x = ufl.SpatialCoordinate(disk_mesh.mesh)
+        d = p.b0 - b
+        return fem.assemble_scalar(fenics.form(d * x[0] * ufl.dx)) / fem.assemble_scalar(fenics.form(d * ufl.dx))
+
+    assert abs(deficit_centroid(0.0)) < 2e-3
+    cp, cm = deficit_centroid(20.0), deficit_centroid(-20.0)
+    assert cp < -0.01 and cm > 0.01
+    assert cp == pytest.approx(-cm, rel=0.05)
+
+
+def test_transfer_same_mesh_is_exact(disk_mesh):
+    p = ModelParams()
+    s = ActinSolver(p, 1)
+    s.set_mesh(disk_mesh)
+    s.b1.interpolate(lambda x: p.b0 - x[0] - 2 * x[1] ** 2)
+    s.advance_levels()  # b <- ... b1 is the "old" level
+    s.b1.interpolate(lambda x: p.b0 - x[0] - 2 * x[1] ** 2)
+    ti = s.set_mesh(mesh_polygon(circle(0.5), 0.1))
+    assert ti.outside == 0
+    assert abs(ti.mass_change) < 1e-10 * ti.mass_old
+
+
+def test_transfer_grown_domain_gets_b0(disk_mesh):
+    p = ModelParams()
+    s = ActinSolver(p, 1)
+    s.set_mesh(disk_mesh)
+    s.b1.interpolate(lambda x: p.b0 - (0.25 - x[0] ** 2 - x[1] ** 2))
+    ti = s.set_mesh(mesh_polygon(circle(0.6), 0.1))
+    x = s.V.tabulate_dof_coordinates()
+    out = np.hypot(x[:, 0], x[:, 1]) > 0.5 + 1e-9
+    assert ti.outside >= out.sum() > 0
+    assert np.allclose(s.b1.x.array[out], p.b0)
+    # mass change = b0 * swept area + the small interior change
+    assert ti.area_new - ti.area_old == pytest.approx(math.pi * (0.36 - 0.25), rel=0.02)
+    assert abs(ti.excess(p.b0)) < 0.02 * p.b0 * (ti.area_new - ti.area_old)
+
+
+def test_bad_arguments():
+    p = ModelParams()
+    with pytest.raises(ValueError, match="degree"):
+        ActinSolver(p, degree=3)
+    with pytest.raises(ValueError, match="scheme"):
+        ActinSolver(p, scheme="cn")
+    s = ActinSolver(p)
+    with pytest.raises(RuntimeError, match="set_mesh"):
+        s.step(0.1)
+    s.set_mesh(mesh_polygon(circle(0.5), 0.2))
+    with pytest.raises(ValueError, match="dt"):
+        s.step(-1.0)

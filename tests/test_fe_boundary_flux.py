@@ -1,0 +1,70 @@
+"""Residual-based boundary flux: layout of the result and its consistency."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fem_cell.actin import solve_steady
+from fem_cell.fe.exact import circle, radial_steady
+from fem_cell.model import ModelParams
+from fem_cell.remesh import mesh_polygon
+from fem_cell.shapes import polygon_area, polygon_perimeter, shape_polygon
+
+EPS = math.sqrt(np.finfo(float).eps)
+
+
+@pytest.mark.parametrize("degree, order", [(1, 1), (2, 1), (2, 2)])
+def test_flux_layout(degree, order):
+    cm = mesh_polygon(shape_polygon("petal", 1000), 0.08, order=order)
+    b, info = solve_steady(cm, ModelParams(), degree=degree)
+    assert info.converged
+    fl = b.solver.flux()
+    k = len(cm.boundary) * degree
+    assert fl.points.shape == (k, 2) and fl.normals.shape == (k, 2) and fl.grad_b.shape == (k,)
+    assert polygon_area(fl.points) > 0  # counter-clockwise
+    assert np.allclose(np.linalg.norm(fl.normals, axis=1), 1.0)
+    # outward: the normals point away from the boundary's interior side
+    tang = np.roll(fl.points, -1, axis=0) - np.roll(fl.points, 1, axis=0)
+    assert np.all(tang[:, 0] * fl.normals[:, 1] - tang[:, 1] * fl.normals[:, 0] < 0)
+    assert np.all(np.diff(fl.arclength) > 0)
+    # weights integrate 1 over the mesh boundary: the perimeter (exact for the straight polygon)
+    if order == 1:
+        assert fl.weights.sum() == pytest.approx(polygon_perimeter(cm.boundary), rel=EPS)
+    else:  # curved: close to the spline's length (petal at h = 0.08: 0.53 % short, measured)
+        assert fl.weights.sum() == pytest.approx(cm.resampled.length, rel=1e-2)
+    # the consistent integral is the weighted sum of the pointwise values
+    assert fl.integral == pytest.approx(float(np.dot(fl.weights, fl.dbdn)), rel=EPS)
+    assert fl.abs_integral == pytest.approx(fl.integral, rel=EPS)  # b <= b0: d b/d n >= 0
+    assert np.all(fl.dbdn > 0)
+
+
+def test_flux_balances_the_steady_mass():
+    """Steady disk: f b0 integral(d b/d n) ds = gamma integral(b) dx (the mass identity at rest)."""
+    p = ModelParams()
+    cm = mesh_polygon(circle(0.5), 0.05, order=2)
+    b, _ = solve_steady(cm, p, degree=2)
+    fl = b.solver.flux()
+    assert p.diffusion_factor * p.b0 * fl.integral == pytest.approx(p.gamma * b.solver.mass(), rel=1e-9)
+
+
+def test_flux_close_to_radial_reference_on_a_coarse_mesh():
+    p = ModelParams()
+    ref = radial_steady(0.5, p.b0, p.gamma)
+    cm = mesh_polygon(circle(0.5), 0.1, order=2)
+    b, _ = solve_steady(cm, p, degree=2)
+    assert np.abs(b.solver.flux().grad_b / ref.grad_b - 1).max() < 4e-3  # measured 3.4e-3
+
+
+def test_flux_bad_arguments():
+    from fem_cell.boundary_flux import boundary_flux, ordered_boundary_points
+
+    cm = mesh_polygon(circle(0.5), 0.2)
+    b, _ = solve_steady(cm, ModelParams())
+    s = b.solver
+    with pytest.raises(ValueError, match="b0"):
+        boundary_flux(s.F_form, s._bmass_form, b, cm, 0.0)
+    with pytest.raises(ValueError, match="degree"):
+        ordered_boundary_points(cm, 3)

@@ -1,0 +1,122 @@
+"""Remeshing: spline resampling of contours and gmsh meshes built into DOLFINx."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fem_cell.fe.exact import circle
+from fem_cell.fe.verify import observed_rate
+from fem_cell.remesh import mesh_polygon, resample_polygon
+from fem_cell.shapes import polygon_area, polygon_perimeter, shape_polygon
+
+EPS = math.sqrt(np.finfo(float).eps)
+
+
+def test_resample_uniform_ccw_and_on_the_curve():
+    # A clockwise input comes back counter-clockwise, with equal spacing.
+    poly = circle(0.5, 400)[::-1]
+    rb = resample_polygon(poly, 0.05)
+    assert polygon_area(rb.points) > 0
+    chords = np.linalg.norm(np.diff(np.vstack([rb.points, rb.points[:1]]), axis=0), axis=1)
+    assert chords.std() / chords.mean() < 1e-3, chords
+    assert len(rb.points) == math.ceil(rb.length / 0.05)
+    r = np.hypot(*rb.points.T)
+    assert np.abs(r - 0.5).max() < 1e-8
+    assert rb.length == pytest.approx(math.pi, rel=1e-8)
+
+
+def test_resample_spline_converges_at_fourth_order():
+    """Midpoints of a resampled coarse polygon of a circle: cubic spline, error O(h^4)."""
+    ns = [16, 32, 64, 128]
+    errs = []
+    for n in ns:
+        rb = resample_polygon(circle(1.0, n), 2 * math.pi / n, min_points=n)
+        errs.append(np.abs(np.hypot(*rb.midpoints.T) - 1.0).max())
+    rate = observed_rate([1 / n for n in ns], errs)
+    assert rate >= 4 - 0.2, f"observed rate {rate:.2f}, errors {errs}"
+    assert errs[-1] < 1e-7
+
+
+def test_resample_drops_repeated_vertices_and_closing_point():
+    poly = circle(0.5, 64)
+    dup = np.vstack([poly[:10], poly[9:10], poly[10:], poly[:1]])
+    a, b = resample_polygon(poly, 0.1), resample_polygon(dup, 0.1)
+    assert np.allclose(a.points, b.points, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad, match", [(np.zeros((2, 2)), "at least 3"), (np.zeros((5, 3)), r"\(N, 2\)"),
+                                        (np.full((5, 2), np.nan), "non-finite")])
+def test_resample_bad_polygon(bad, match):
+    with pytest.raises(ValueError, match=match):
+        resample_polygon(bad, 0.1)
+
+
+def test_resample_bad_size():
+    with pytest.raises(ValueError, match="size"):
+        resample_polygon(circle(0.5), -1.0)
+
+
+def test_mesh_straight_area_is_polygon_area():
+    cm = mesh_polygon(shape_polygon("peanut", 800), 0.05)
+    from dolfinx import fem
+    import ufl
+
+    from fem_cell import fenics
+
+    area = fem.assemble_scalar(fenics.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh)))
+    assert area == pytest.approx(polygon_area(cm.boundary), rel=EPS)
+    assert len(cm.facets) == len(cm.boundary)
+    # boundary vertices are mesh nodes
+    x = cm.mesh.geometry.x[:, :2]
+    d = np.min(np.linalg.norm(x[None, :, :] - cm.boundary[:, None, :], axis=2), axis=1)
+    assert d.max() < 1e-12
+    # chords are shorter than the arcs they span, by O(h^2 kappa^2) relatively
+    assert 0 < cm.resampled.length - polygon_perimeter(cm.boundary) < 0.01 * cm.resampled.length
+
+
+def test_mesh_curved_area_converges_at_fourth_order():
+    """Order-2 boundary nodes on the spline: the area of a disk is O(h^4) accurate."""
+    from dolfinx import fem
+    import ufl
+
+    from fem_cell import fenics
+
+    hs = [0.2, 0.1, 0.05, 0.025]
+    errs = []
+    for h in hs:
+        cm = mesh_polygon(circle(0.5), h, order=2)
+        a = fem.assemble_scalar(fenics.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh)))
+        errs.append(abs(a - math.pi * 0.25))
+    rate = observed_rate(hs, errs)
+    assert rate >= 4 - 0.2, f"observed rate {rate:.2f}, errors {errs}"
+    assert errs[-1] < 2e-8  # measured 1.01e-8 (docs/fe_solver.md)
+
+
+def test_mesh_size_and_quality():
+    cm = mesh_polygon(circle(0.5), 0.05)
+    x = cm.mesh.geometry.x[:, :2]
+    cells = cm.mesh.geometry.dofmap.array.reshape(-1, 3)
+    e = [np.linalg.norm(x[cells[:, i]] - x[cells[:, (i + 1) % 3]], axis=1) for i in range(3)]
+    edges = np.concatenate(e)
+    assert 0.035 < np.median(edges) < 0.065
+    # minimum angle by the law of cosines
+    a, b, c = e
+    ang = np.arccos(np.clip((b**2 + c**2 - a**2) / (2 * b * c), -1, 1))
+    assert np.degrees(ang).min() > 20
+
+
+def test_mesh_bad_order():
+    with pytest.raises(ValueError, match="order"):
+        mesh_polygon(circle(0.5), 0.1, order=3)
+
+
+def test_many_remeshes_do_not_grow():
+    """gmsh models are removed after use; the model list stays empty."""
+    import gmsh
+
+    for i in range(20):
+        mesh_polygon(circle(0.5 + 0.001 * i), 0.1)
+    assert len(gmsh.model.list()) <= 1  # only gmsh's default model
