@@ -1,0 +1,143 @@
+"""The FD reference stepper: blow-up detection, a moving circle's order of convergence, checkpoints, the driver."""
+
+import json
+
+import fem_cell  # noqa: F401
+import numpy as np
+import pytest
+
+from fem_cell.errors import SceneError, SolverFailure
+from fem_cell.fd import load_stepper, make_stepper
+from fem_cell.scene import scene_from_dict
+
+B0 = 20.0
+
+
+def circle_scene(N, T=0.01, **fd):
+    return scene_from_dict({"shape": {"kind": "circle", "center": [0.0, 0.0], "n_points": 4000},
+                            "grid": {"extent": [-1.0, 1.5, -1.0, 1.0], "h": 1.0 / N}, "time": {"T": T},
+                            "method": {"name": "fd", "fd": fd}})
+
+
+def run_steps(st, dt, n):
+    for _ in range(n):
+        st.advance(dt)
+
+
+@pytest.mark.parametrize("k", [3.0, 2.0])
+def test_blow_up_above_the_limit_is_caught(k):
+    st = make_stepper(circle_scene(20))
+    h = st.h
+    dt = h * h / (k * B0)
+    with pytest.raises(SolverFailure) as exc:
+        run_steps(st, dt, 400)
+    msg = str(exc.value)
+    assert "dt <= h^2/(4 f b0)" in msg and f"{h * h / (4 * B0):.6g}" in msg and f"{dt:.6g}" in msg, msg
+    assert exc.value.step is not None and exc.value.step < 400
+
+
+def test_paper_dt_is_not_caught():
+    st = make_stepper(circle_scene(20))
+    dt = st.suggested_dt()
+    assert dt == pytest.approx(st.h**2 / (5 * B0))
+    run_steps(st, dt, 400)
+    assert st.b.max() <= B0 and np.isfinite(st.psi).all()
+    d = st.diagnostics()
+    assert 0.5 < d["area"] < 0.8 and d["xc"] > 0.0  # it moved forward (+x)
+
+
+def test_full_flux_form_halves_the_default_dt():
+    sc = circle_scene(20)
+    sc = sc.with_changes(**{"model.flux_form": "full"})
+    st = make_stepper(sc)
+    assert st.suggested_dt() == pytest.approx(st.h**2 / (10 * B0))
+
+
+def test_moving_circle_order_against_a_finer_grid():
+    """A short run (T = 0.005) at h = 1/10, 1/20, 1/40 against h = 1/80, reinitialising at the same times.
+
+    Expected orders: 2 for the sub-cell area and contour perimeter (ENO2 level set, second-order
+    measures), 1 for the centroid (the forward-difference |grad b| in V is first order). Measured
+    (this test with -s): area 2.2, perimeter 2.1, centroid 1.9.
+    """
+    T = 0.005
+    res = {}
+    for N in (10, 20, 40, 80):
+        st = make_stepper(circle_scene(N, T=T, reinit_every=max(1, round(100 * (N / 30) ** 2))))
+        n = int(round(T / st.suggested_dt()))
+        run_steps(st, T / n, n)
+        res[N] = st.diagnostics()
+    hs = np.array([1 / 10, 1 / 20, 1 / 40])
+    for key, expected, bound in (("area_subcell", 2.0, 3e-4), ("perimeter_contour", 2.0, 3e-4), ("xa", 1.0, 2e-5)):
+        errs = np.array([abs(res[N][key] - res[80][key]) for N in (10, 20, 40)])
+        p = float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+        print(f"{key}: errors {errs}, observed order {p:.2f}")
+        assert p >= expected - 0.2, f"{key}: observed order {p:.2f} < {expected} - 0.2, errors {errs}"
+        assert errs[-1] < bound, f"{key}: error {errs[-1]:.3g} at h = 1/40"
+
+
+def test_checkpoint_round_trip(tmp_path):
+    sc = circle_scene(20)
+    st = make_stepper(sc)
+    run_steps(st, st.suggested_dt(), 50)
+    st.save_state(tmp_path / "ck.npz")
+    st2 = load_stepper(sc, tmp_path / "ck.npz")
+    assert st2.t == st.t and st2.steps == 50
+    run_steps(st, st.suggested_dt(), 10)
+    run_steps(st2, st2.suggested_dt(), 10)
+    np.testing.assert_array_equal(st.psi, st2.psi)
+    np.testing.assert_array_equal(st.b, st2.b)
+    with pytest.raises(SceneError, match="grid"):
+        load_stepper(circle_scene(10), tmp_path / "ck.npz")
+
+
+def test_options_are_validated_by_the_scene():
+    with pytest.raises(SceneError, match="method.fd.ghost"):
+        circle_scene(20, ghost="quadratic")
+    with pytest.raises(SceneError, match="method.fd.theta_min"):
+        circle_scene(20, theta_min=1.5)
+    with pytest.raises(SceneError, match="grid.follow"):
+        make_stepper(circle_scene(20).with_changes(**{"grid.follow": True}))
+
+
+@pytest.mark.parametrize("opts", [dict(ghost="linear", theta_min=0.5), dict(ghost="node"),
+                                  dict(gradb_outside="b0"), dict(gradb_outside="zero"),
+                                  dict(perimeter="contour")])
+def test_alternatives_run_and_stay_close(opts):
+    base = make_stepper(circle_scene(20))
+    alt = make_stepper(circle_scene(20, **opts))
+    dt = base.suggested_dt()
+    run_steps(base, dt, 300)
+    run_steps(alt, dt, 300)
+    a, b = base.diagnostics(), alt.diagnostics()
+    assert abs(a["area_subcell"] - b["area_subcell"]) < 0.01 * a["area_subcell"]
+    assert abs(a["xa"] - b["xa"]) < 0.05 * a["xa"]
+
+
+def test_plain_reinit_drifts_more_than_subcell():
+    # the smoothed-sign SSO without the sub-cell fix moves the zero contour at every call
+    dt = make_stepper(circle_scene(20)).suggested_dt()
+    area = {}
+    for sub in (True, False):
+        st = make_stepper(circle_scene(20, reinit_subcell=sub, reinit_every=1))
+        a0 = st.diagnostics()["area_subcell"]
+        # a frozen boundary (V = 0 is not available), so compare the change over 20 reinitialisations
+        # against the same 20 steps' motion: the motion is equal, the drift is not
+        run_steps(st, dt, 20)
+        area[sub] = st.diagnostics()["area_subcell"] - a0
+    ref = make_stepper(circle_scene(20, reinit_every=1000))
+    a0 = ref.diagnostics()["area_subcell"]
+    run_steps(ref, dt, 20)
+    da = ref.diagnostics()["area_subcell"] - a0
+    assert abs(area[True] - da) < 0.2 * abs(area[False] - da), (area, da)
+
+
+def test_driver_run_writes_outputs(tmp_path):
+    from fem_cell.timeloop import run
+
+    sc = circle_scene(20, T=0.002).with_changes(**{"output.every": 0.001, "output.plots": False})
+    summary = run(sc, make_stepper(sc), tmp_path, progress=False)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "ok" and s["method"] == "fd" and s["t"] == pytest.approx(0.002)
+    assert (tmp_path / "diagnostics.csv").is_file()
+    assert list((tmp_path / "fields").glob("fd_*.vti"))
