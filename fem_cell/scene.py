@@ -139,8 +139,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "perimeter": Key("str", "paper", "perimeter in s0 = P/2: 'paper' (int div n dA) or 'contour' (length "
                          "of the zero contour)", choices=("paper", "contour")),
         "kappa_clip": Key("bool", True, "limit |kappa| to 1/h at the nodes (far from the boundary)"),
-        "blowup_tol": Key("float", 1e-6, "stop when max b > b0 (1 + blowup_tol) (maximum principle)",
-                          **POSITIVE),
+        "blowup_tol": Key("float", 1e-3, "stop when max b > b0 (1 + blowup_tol) (maximum principle; the ghost "
+                          "extrapolation overshoots b0 by up to ~1e-5 relative in stable runs)", **POSITIVE),
     },
     "output": {
         "dir": Key("str", "out", "output folder (relative to the working directory); --out overrides"),
