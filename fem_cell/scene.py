@@ -148,6 +148,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "fields": Key("bool", True, "write VTK/XDMF fields for ParaView"),
         "plots": Key("bool", True, "write PNG plots"),
     },
+    "traveling": {
+        "n": Key("int", 2000, "points on the half boundary of the shape step (paper: n = 2000)",
+                 check=lambda n: n >= 8, allowed="an integer >= 8"),
+        "m": Key("int", 210, "mesh size = 1.1 x diameter / m, the paper's m x m grid (paper: 210)",
+                 check=lambda n: n >= 8, allowed="an integer >= 8"),
+        "mesh_size": Key("float", None, "explicit mesh size (and h of the paper gradient); default from m",
+                         optional=True, **POSITIVE),
+        "adjust": Key("float", 5.5, "paper mode: the shift (4.4) of the fitted flux (paper: 5.5)"),
+        "iterations": Key("int", None, "iterations (paper mode, default 15) or their maximum (fixed-point, "
+                          "default 60)", optional=True, check=lambda n: n >= 1, allowed="an integer >= 1"),
+        "tol": Key("float", 1e-8, "fixed-point mode: tolerance on the relative change of g, s0 and k", **POSITIVE),
+        "mesher": Key("str", "mapped", "'mapped': one disk mesh mapped onto each shape (smooth map T); "
+                      "'gmsh': a new mesh per iteration", choices=("mapped", "gmsh")),
+        "modes": Key("int", 16, "fixed-point mode: cosine terms of the flux fit", check=lambda n: n >= 1,
+                     allowed="an integer >= 1"),
+        "damping": Key("float", 1.0, "fixed-point mode: relaxation omega of g <- (1-omega) g + omega T(g)",
+                       check=lambda w: 0 < w <= 1, allowed="a number in (0, 1]"),
+    },
 }
 
 #: Default centres of the parametric shapes (the paper prints 1.5 into the peanut and petal).
