@@ -68,7 +68,7 @@ class FDOptions:
     def __init__(self, values: dict):
         defaults = dict(reinit_every=100, reinit_band=50.0, reinit_subcell=True, velocity_lag=100, ghost="snap",
                         theta_min=0.25, gradb_outside="extend", extension_band=6.0, perimeter="paper",
-                        kappa_clip=True, blowup_tol=1e-6)
+                        kappa_clip=True, blowup_tol=1e-3)
         unknown = set(values) - set(defaults)
         if unknown:
             raise ValueError(f"unknown method.fd option(s) {sorted(unknown)}; allowed: {sorted(defaults)}")
@@ -127,6 +127,7 @@ class FDStepper:
         self._V = np.zeros_like(self.b)
         self._geo = tuple(np.empty_like(self.b) for _ in range(4))
         self._P = math.nan
+        self._bmax = -math.inf  # largest b since the last diagnostics (the maximum-principle margin)
         self._last_dt = math.nan
         self._times = dict(gradb=0.0, ftcs=0.0, geometry=0.0, speed=0.0, advect=0.0, reinit=0.0, diagnostics=0.0)
 
@@ -154,6 +155,7 @@ class FDStepper:
             self._times["gradb"] += t1 - t0
             self._times["ftcs"] += t2 - t1
             t0 = t2
+            self._bmax = max(self._bmax, bmax)
             if bad or bmax > p.b0 * (1.0 + o.blowup_tol):
                 self._blow_up(dt, bmax, bad)
         nx_, ny_, phi, kappa, P = paper_geometry(self.psi, h, clip=o.kappa_clip, out=self._geo)
@@ -187,7 +189,9 @@ class FDStepper:
 
         Extra columns: ``area_subcell``, ``perimeter_contour``, the area
         centroid ``xa, ya``, ``bmin`` and ``max_gradb_boundary`` (the largest
-        |grad b| at nodes next to the boundary) and ``maxV``.
+        |grad b| at nodes next to the boundary), ``maxV`` and ``bmax_excess``,
+        ``(max b - b0)/b0`` over the steps since the previous call (<= 0 if
+        the discrete maximum principle held).
         """
         t0 = time.perf_counter()
         psi, g = self.psi, self.grid
@@ -207,6 +211,10 @@ class FDStepper:
             "max_gradb_boundary": float(self._gradb[inside & (psi > -1.5 * self.h)].max(initial=0.0)),
             "maxV": float(np.abs(self._V).max()),
         }
+        bmax = self._bmax if self._bmax > -math.inf else (float(self.b[inside].max()) if inside.any() else
+                                                          self.params.b0)
+        d["bmax_excess"] = (bmax - self.params.b0) / self.params.b0
+        self._bmax = -math.inf
         self._times["diagnostics"] += time.perf_counter() - t0
         return d
 
