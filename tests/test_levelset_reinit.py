@@ -1,16 +1,19 @@
 """Reinitialisation: psi of a circle and an ellipse, far from a distance function, becomes one in the band
-(|grad psi| -> 1, psi -> exact signed distance) while the zero contour moves far less than h.
+(|grad psi| -> 1, psi -> exact signed distance) while the zero contour moves far less than h, in one call and
+over many.
 
 ``python tests/test_levelset_reinit.py`` prints the table of ``docs/levelset.md``.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 import fem_cell  # noqa: F401
-from fem_cell.levelset import Grid, interface_displacement, reinitialize
+from fem_cell.levelset import Grid, area_subcell, interface_displacement, reinitialize
 from fem_cell.levelset.exact import circle_distance, ellipse_distance
 from fem_cell.levelset.geometry import gradient
 
@@ -18,14 +21,16 @@ from fem_cell.levelset.geometry import gradient
 HS = [0.05, 0.025, 0.0125, 0.00625]
 CENTER = (0.013, 0.007)
 BAND = 20
+#: The stated bound on how far one call moves the zero contour, in units of h.
+BOUND = 0.03
 
 
 def observed_rate(hs, errs) -> float:
     return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
 
 
-def case(shape: str, h: float, subcell: bool = True):
-    """Displacement, max |psi - d| (|d| < 4h), max ||grad psi| - 1| (h < |d| < 4h, off the medial axis)."""
+def case(shape: str, h: float, subcell=True):
+    """Displacement, max |psi - d| (|d| < 4h), max ||grad psi| - 1| (h < |d| < 4h)."""
     g = Grid.from_extent((-1.5, 1.5, -1.5, 1.5), h)
     X, Y = g.mesh()
     if shape == "circle":
@@ -38,45 +43,75 @@ def case(shape: str, h: float, subcell: bool = True):
     near = np.abs(d) < 4 * h
     gx, gy = gradient(psi, g)
     shell = near & (np.abs(d) > h)
-    return disp, float(np.max(np.abs(psi - d)[near])), float(np.max(np.abs(np.hypot(gx, gy) - 1)[shell])), psi0, psi
+    return disp, float(np.max(np.abs(psi - d)[near])), float(np.max(np.abs(np.hypot(gx, gy) - 1)[shell]))
+
+
+def drift(h: float, calls: int, **kw) -> float:
+    """Mean normal displacement (area change / perimeter) of a circle after repeated calls, in units of h."""
+    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h)
+    X, Y = g.mesh()
+    psi = circle_distance(X, Y, CENTER, 0.5)
+    a0 = area_subcell(psi, g)
+    for _ in range(calls):
+        psi = reinitialize(psi, g, band=6, **kw)
+    return (area_subcell(psi, g) - a0) / (math.pi * h)
 
 
 @pytest.fixture(scope="module", params=["circle", "ellipse"])
 def results(request):
-    return request.param, [case(request.param, h) for h in HS]
+    return request.param, np.array([case(request.param, h) for h in HS])
 
 
 def test_contour_moves_much_less_than_h(results):
     shape, res = results
-    disp = np.array([r[0] for r in res])
-    # stated bound (docs/levelset.md): the zero contour moves by less than 0.08 h per call (measured 0.077 h at
-    # h = R/6, 0.050 h at R/12, then halving with h: O(h^2), the order of the Russo-Smereka distance estimate)
-    assert np.all(disp < 0.08 * np.array(HS)), f"{shape}: displacement / h = {disp / np.array(HS)}"
-    assert disp[-1] < 0.01 * HS[-1], f"{shape}: finest displacement {disp[-1] / HS[-1]:.4f} h"
+    disp = res[:, 0]
+    # measured (docs/levelset.md): 0.023 h at h = R/6, 0.015 h at R/12, then halving with h (O(h^2))
+    assert np.all(disp < BOUND * np.array(HS)), f"{shape}: displacement / h = {disp / np.array(HS)}"
     rate = observed_rate(HS, disp)
     assert rate >= 2.0 - 0.2, f"{shape}: displacement rate {rate:.2f}; disp {disp}"
+    assert disp[-1] < 0.005 * HS[-1], f"{shape}: finest displacement {disp[-1] / HS[-1]:.4f} h"
 
 
 def test_becomes_signed_distance(results):
     shape, res = results
-    err = np.array([r[1] for r in res])
-    grad = np.array([r[2] for r in res])
-    # measured rates (docs/levelset.md): |psi - d| 1.8-1.9, ||grad psi| - 1| 1.2 (circle) and 2.0 (ellipse);
-    # expected: 1.8 and 1 (the max over the shell includes the first-order Godunov kinks)
+    err, grad = res[:, 1], res[:, 2]
+    # measured rates: |psi - d| 2.6-3.1 (third order near the interface, the Dirichlet treatment is second
+    # order in the gradient); ||grad psi| - 1| 1.2 (circle) and 2.0 (ellipse) -- the max over the shell sees
+    # the first-order Godunov corners; expected 2 and 1
     rate = observed_rate(HS, err)
-    assert rate >= 1.8 - 0.2, f"{shape}: |psi - d| rate {rate:.2f}; errors {err}"
-    assert err[-1] < 2.5e-4, f"{shape}: finest |psi - d| {err[-1]:.2e} (rate {rate:.2f})"
+    assert rate >= 2.0 - 0.2, f"{shape}: |psi - d| rate {rate:.2f}; errors {err}"
+    assert err[-1] < 2e-5, f"{shape}: finest |psi - d| {err[-1]:.2e} (rate {rate:.2f})"
     rate = observed_rate(HS, grad)
     assert rate >= 1.0 - 0.2, f"{shape}: ||grad psi| - 1| rate {rate:.2f}; errors {grad}"
     assert grad[-1] < 5e-3, f"{shape}: finest ||grad psi| - 1| {grad[-1]:.2e}"
 
 
-def test_subcell_fix_beats_plain_sso():
-    """Without the Russo-Smereka fix the contour drifts by O(h) (a few % of h); with it by O(h^2)."""
+@pytest.mark.parametrize("shape", ["circle", "ellipse"])
+def test_russo_smereka_option(shape):
+    hs = HS[:3]
+    disp = np.array([case(shape, h, subcell="rs")[0] for h in hs])
+    assert np.all(disp < 2 * BOUND * np.array(hs)), f"rs {shape}: displacement / h = {disp / np.array(hs)}"
+    rate = observed_rate(hs, disp)
+    assert rate >= 1.8 - 0.2, f"rs {shape}: displacement rate {rate:.2f} (measured 1.8); disp {disp}"
+
+
+def test_plain_sso_drifts_more():
+    """Without a subcell fix the contour moves by O(h) (a few % of h); with either fix by O(h^2)."""
     h = 0.00625
-    with_fix = case("ellipse", h, subcell=True)[0]
     plain = case("ellipse", h, subcell=False)[0]
-    assert plain > 4 * with_fix, f"plain SSO moved {plain / h:.3f} h, with the fix {with_fix / h:.3f} h"
+    for sub in (True, "rs"):
+        fixed = case("ellipse", h, subcell=sub)[0]
+        assert plain > 4 * fixed, f"plain SSO moved {plain / h:.4f} h, subcell={sub!r} {fixed / h:.4f} h"
+
+
+def test_repeated_calls_do_not_drift():
+    """20 calls on a circle: without the area constraint the contour drifts by ~5e-5 h per call at R/h = 20
+    (measured, docs/levelset.md); with it, by less than 1e-8 h per call."""
+    h = 0.025
+    free = drift(h, 20, preserve_area=False)
+    kept = drift(h, 20)
+    assert abs(free) > 5e-4, f"expected the documented drift without the constraint, got {free:.2e} h"
+    assert abs(kept) < 20 * 1e-8, f"drift with preserve_area: {kept:.2e} h after 20 calls"
 
 
 def test_band_is_respected_and_distance_kept():
@@ -84,12 +119,12 @@ def test_band_is_respected_and_distance_kept():
     X, Y = g.mesh()
     d = circle_distance(X, Y, CENTER, 0.6)
     psi0 = 2.0 * d
-    psi = reinitialize(psi0, g, band=5)
+    psi = reinitialize(psi0, g, band=5, preserve_area=False)
     outside = np.abs(psi0) > 5 * g.h
     assert np.array_equal(psi[outside], psi0[outside])
-    # an exact signed distance is (nearly) a fixed point: changes are of the scheme's O(h^2) truncation error
+    # an exact signed distance is nearly a fixed point: the change is the scheme's truncation error
     again = reinitialize(d, g, band=10)
-    assert np.max(np.abs(again - d)[np.abs(d) < 0.3]) < 0.2 * g.h**2 / 0.6 * 10
+    assert np.max(np.abs(again - d)[np.abs(d) < 0.3]) < 2e-3
 
 
 def test_bad_input():
@@ -99,19 +134,25 @@ def test_bad_input():
         reinitialize(np.ones((5, 5)), 0.1, cfl=0.9)
     with pytest.raises(ValueError, match="non-finite"):
         reinitialize(np.full((5, 5), np.nan), 0.1)
+    with pytest.raises(ValueError, match="subcell"):
+        reinitialize(np.ones((5, 5)), 0.1, subcell="fast")
 
 
 def _table():
     hs = [0.1] + HS
     for shape in ("circle", "ellipse"):
-        for sub in (True, False):
+        for sub in (True, "rs", False):
             res = [case(shape, h, sub) for h in hs]
-            print(f"{shape}, subcell={sub}, h = {hs}")
+            print(f"{shape}, subcell={sub!r}, h = {hs}")
             for k, name in ((0, "displacement"), (1, "max |psi - d|, |d|<4h"), (2, "max ||grad|-1|, h<|d|<4h")):
                 errs = [r[k] for r in res]
                 print(f"| {name:26s} | " + " | ".join(f"{e:.2e}" for e in errs)
                       + f" | {observed_rate(hs, errs):.2f} |")
             print("| displacement / h           | " + " | ".join(f"{r[0] / h:.4f}" for r, h in zip(res, hs)) + " |")
+    print("mean drift per call (units of h), 20 calls on a circle R = 0.5:")
+    for h in (0.05, 0.025, 0.0125):
+        row = [drift(h, 20, subcell=s, preserve_area=pa) / 20 for s in (True, "rs") for pa in (False, True)]
+        print(f"| {h} | " + " | ".join(f"{v:.1e}" for v in row) + " |")
 
 
 if __name__ == "__main__":

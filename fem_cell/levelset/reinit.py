@@ -5,24 +5,36 @@ Solves the Sussman-Smereka-Osher (1994) equation (the paper's (3.4))::
     psi_tau = S(psi0) (1 - |grad psi|),     psi(tau = 0) = psi0
 
 in pseudo-time with Godunov's Hamiltonian on ENO2 one-sided differences and
-Heun (TVD-RK2) steps ``dtau = cfl h``. The sign is smoothed as
-``S = psi0 / sqrt(psi0^2 + |grad psi0|^2 h^2)`` (Peng et al. 1999, the
-scale-free form of Sussman's ``psi0/sqrt(psi0^2 + h^2)``).
+Heun (TVD-RK2) steps ``dtau = cfl h``, in a band ``|psi0| <= band h``. The
+sign is smoothed, ``S = psi0 / sqrt(psi0^2 + |grad psi0|^2 h^2)`` (Peng et
+al. 1999, the scale-free form of Sussman's ``psi0/sqrt(psi0^2 + h^2)``).
 
-Subcell fix (Russo & Smereka 2000): at the nodes next to the interface (a
-sign change of psi0 to one of the four neighbours) the upwind stencil would
-cross the interface and drag it, so there the equation is replaced by a
-relaxation towards the distance estimated once from psi0,
-``D = h psi0 / Delta psi0`` (``Delta psi0`` the largest of the one-sided and
-central differences)::
+Plain SSO moves the interface: at the nodes next to it the upwind stencil
+reaches across it. Two subcell fixes are implemented (``subcell=``):
 
-    psi_tau = -(sgn(psi0) |psi| - D) / h
+* ``"rs"``, Russo & Smereka (2000): at the nodes with a sign change to a
+  neighbour, relax towards the distance estimated once from psi0,
+  ``psi_tau = -(sgn(psi0)|psi| - D)/h``, ``D = h psi0 / Delta psi0``.
+* ``True`` (default), the second-order version of that idea (du Chene, Min &
+  Gibou 2008): the interface crossing on each grid edge is located once from
+  psi0 by quadratic interpolation, and the one-sided differences of those
+  nodes use it as a Dirichlet point (``psi = 0`` at the fraction ``s h``),
+  with a local step ``dtau = cfl s h``.
 
-This keeps the interface fixed to O(h^2): measured, the zero contour moves
-by at most about 0.01 h per call on circles and ellipses whose psi0 is far
-from a distance function (see ``docs/levelset.md``; the tests assert
-< 0.05 h). Only nodes with ``|psi0| <= band h`` are updated (the paper's band
-of half-width alpha cells), the others keep their values.
+Measured (``docs/levelset.md``, psi0 a distorted distance with the exact
+zero set of a circle or an ellipse, ``0.4 <= |grad psi0| <= 1.6``): one call
+moves the marching-squares contour by at most 0.023 h at R/h = 6 and
+0.0045 h at R/h = 48 (``"rs"``: 0.048 h and 0.009 h); the tests assert the
+stated bound of **0.03 h**. ``|psi - d|`` in ``|d| < 4h`` is third order for
+the default (2.4e-5 at h = 0.0125), second order for ``"rs"``.
+
+Repeated calls, however, move the contour *systematically*, by about
+``2e-3 h^2 / R`` per call on a circle of radius R (inward for the default,
+outward for ``"rs"``; third order per call, but a run makes O(1/h^2) calls).
+With ``preserve_area=True`` (default) a constant is added to the result so
+that its sub-cell area equals the input's: a constant keeps
+``|grad psi| = 1`` and the shape, and removes that mean drift (measured
+below 1e-9 h per call).
 """
 
 from __future__ import annotations
@@ -104,9 +116,10 @@ def reinitialize(
     h: float | Grid,
     band: float = 10.0,
     iterations: int | None = None,
-    subcell: bool = True,
+    subcell: bool | str = True,
     *,
     cfl: float = 0.5,
+    preserve_area: bool = True,
 ) -> NDArray[np.float64]:
     """Bring ``psi`` back to a signed distance in a band around its zero contour.
 
@@ -120,13 +133,20 @@ def reinitialize(
         Half-width of the band, in grid cells (the paper's alpha, scene key
         ``method.fd.reinit_band``): nodes with ``|psi| > band h`` are left as they are.
     iterations : int, optional
-        Pseudo-time steps; default ``ceil(band / cfl)`` + 2, enough for the
+        Pseudo-time steps; default ``ceil(band / cfl) + 2``, enough for the
         distance to travel across the band.
-    subcell : bool
-        Apply the Russo-Smereka fix (default). ``False`` gives plain SSO, whose
-        zero contour drifts by a fraction of h per call (kept for comparison).
+    subcell : {True, "second-order", "rs", False}
+        The interface treatment. ``True`` / ``"second-order"``: the interface
+        as a Dirichlet condition at its sub-cell position (du Chene, Min &
+        Gibou 2008); ``"rs"``: Russo & Smereka (2000); ``False``: plain SSO,
+        whose zero contour drifts by a fraction of h per call (for comparison).
     cfl : float
         ``dtau = cfl h``; at most 0.5 for Heun + ENO2.
+    preserve_area : bool
+        Remove the mean normal drift of the contour that repeated calls
+        accumulate (O(h^2) per call, see the module docstring) by adding the
+        constant that restores the sub-cell area of the input. A constant
+        keeps ``|grad psi| = 1``; the shape is untouched.
 
     Returns
     -------
@@ -147,9 +167,33 @@ def reinitialize(
         raise ValueError(f"iterations must be >= 0, got {iterations!r}")
     if not np.all(np.isfinite(psi)):
         raise ValueError("psi has non-finite values")
-    if subcell:
-        return _iterate(psi, h, float(band), int(iterations), float(cfl))
-    return _iterate_plain(psi, h, float(band), int(iterations), float(cfl))
+    args = (psi, h, float(band), int(iterations), float(cfl))
+    if subcell is True or subcell == "second-order":
+        out = _iterate_dmg(*args)
+    elif subcell == "rs":
+        out = _iterate(*args)
+    elif subcell is False:
+        out = _iterate_plain(*args)
+    else:
+        raise ValueError(f"subcell must be True, 'second-order', 'rs' or False, got {subcell!r}")
+    if preserve_area:
+        out = _restore_area(psi, out, h)
+    return out
+
+
+def _restore_area(psi_in: NDArray[np.float64], psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
+    """psi + c with the sub-cell area of psi_in (two Newton steps on c, dA/dc = -perimeter)."""
+    from .geometry import area_subcell, perimeter_delta
+
+    target = area_subcell(psi_in, h)
+    if target <= 0.0 or not np.any(psi_in > 0.0):
+        return psi
+    for _ in range(2):
+        per = perimeter_delta(psi, h)
+        if per <= 0.0:
+            break
+        psi = psi + (area_subcell(psi, h) - target) / per
+    return psi
 
 
 @njit(cache=True)
@@ -185,3 +229,148 @@ def interface_displacement(psi_before: NDArray[np.float64], psi_after: NDArray[n
     if not old or not new:
         raise ValueError("interface_displacement: a level set has no zero contour")
     return float(max(np.abs(polygon_signed_distance(p, old)).max() for p in new))
+
+
+# --- second-order subcell scheme (du Chene, Min & Gibou 2008) ---------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _minmod(a, b):
+    if a * b <= 0.0:
+        return 0.0
+    return a if abs(a) < abs(b) else b
+
+
+@njit(cache=True)
+def _crossing(pa, pb, ca, cb):  # pragma: no cover - compiled
+    """Fraction s in (0, 1) from node a to node b where psi0 vanishes (quadratic, minmod curvature)."""
+    lin = pa / (pa - pb)
+    c2 = 0.5 * _minmod(ca, cb)
+    d = pb - pa
+    if abs(c2) <= 1e-10 * abs(d):
+        return lin
+    # c2 s^2 + (d - c2) s + pa = 0, roots in a cancellation-free form
+    b = d - c2
+    disc = b * b - 4.0 * c2 * pa
+    if disc < 0.0:
+        return lin
+    q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+    best = lin
+    err = 2.0
+    for r in (q / c2, pa / q if q != 0.0 else -1.0):
+        if 0.0 <= r <= 1.0 and abs(r - lin) < err:
+            best = r
+            err = abs(r - lin)
+    return best
+
+
+@njit(cache=True)
+def _setup_dmg(psi0, h, band):  # pragma: no cover - compiled
+    """Smoothed sign, interface fractions to the 4 neighbours (0 = none), zero nodes, band mask."""
+    nx, ny = psi0.shape
+    S = np.zeros((nx, ny))
+    frac = np.zeros((4, nx, ny))  # x+, x-, y+, y-
+    zero = np.zeros((nx, ny), dtype=np.bool_)
+    active = np.zeros((nx, ny), dtype=np.bool_)
+    for i in range(nx):
+        im = max(i - 1, 0)
+        ip = min(i + 1, nx - 1)
+        ip2 = min(i + 2, nx - 1)
+        for j in range(ny):
+            jm = max(j - 1, 0)
+            jp = min(j + 1, ny - 1)
+            jp2 = min(j + 2, ny - 1)
+            p = psi0[i, j]
+            active[i, j] = abs(p) <= band * h
+            zero[i, j] = p == 0.0
+            gx = 0.5 * (psi0[ip, j] - psi0[im, j]) / h
+            gy = 0.5 * (psi0[i, jp] - psi0[i, jm]) / h
+            S[i, j] = p / math.sqrt(p * p + (gx * gx + gy * gy) * h * h + 1e-300)
+            cxx = psi0[ip, j] - 2.0 * p + psi0[im, j]
+            if ip != i and p * psi0[ip, j] < 0.0:
+                s = _crossing(p, psi0[ip, j], cxx, psi0[ip2, j] - 2.0 * psi0[ip, j] + p)
+                frac[0, i, j] = max(s, 1e-12)
+                frac[1, ip, j] = max(1.0 - s, 1e-12)
+            cyy = psi0[i, jp] - 2.0 * p + psi0[i, jm]
+            if jp != j and p * psi0[i, jp] < 0.0:
+                s = _crossing(p, psi0[i, jp], cyy, psi0[i, jp2] - 2.0 * psi0[i, jp] + p)
+                frac[2, i, j] = max(s, 1e-12)
+                frac[3, i, jp] = max(1.0 - s, 1e-12)
+    return S, frac, zero, active
+
+
+@njit(cache=True)
+def _rhs_dmg(psi, S, frac, zero, active, h, out):  # pragma: no cover - compiled
+    nx, ny = psi.shape
+    for i in range(nx):
+        im = max(i - 1, 0)
+        ip = min(i + 1, nx - 1)
+        im2 = max(i - 2, 0)
+        ip2 = min(i + 2, nx - 1)
+        for j in range(ny):
+            if not active[i, j] or zero[i, j]:
+                out[i, j] = 0.0
+                continue
+            jm = max(j - 1, 0)
+            jp = min(j + 1, ny - 1)
+            jm2 = max(j - 2, 0)
+            jp2 = min(j + 2, ny - 1)
+            p = psi[i, j]
+            c = psi[ip, j] - 2.0 * p + psi[im, j]
+            cm = p - 2.0 * psi[im, j] + psi[im2, j]
+            cp = psi[ip2, j] - 2.0 * psi[ip, j] + p
+            fxp, fxm, fyp, fym = frac[0, i, j], frac[1, i, j], frac[2, i, j], frac[3, i, j]
+            if fxm > 0.0:  # interface between i-1 and i: psi = 0 there (Dirichlet)
+                a = p / (fxm * h) + 0.5 * fxm * _minmod(c, cm) / h
+            else:
+                a = (p - psi[im, j] + 0.5 * _M(cm, c)) / h
+            if fxp > 0.0:
+                b = -p / (fxp * h) - 0.5 * fxp * _minmod(c, cp) / h
+            else:
+                b = (psi[ip, j] - p - 0.5 * _M(c, cp)) / h
+            c = psi[i, jp] - 2.0 * p + psi[i, jm]
+            cm = p - 2.0 * psi[i, jm] + psi[i, jm2]
+            cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
+            if fym > 0.0:
+                cc = p / (fym * h) + 0.5 * fym * _minmod(c, cm) / h
+            else:
+                cc = (p - psi[i, jm] + 0.5 * _M(cm, c)) / h
+            if fyp > 0.0:
+                d = -p / (fyp * h) - 0.5 * fyp * _minmod(c, cp) / h
+            else:
+                d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
+            adjacent = fxp > 0.0 or fxm > 0.0 or fyp > 0.0 or fym > 0.0
+            s = S[i, j]
+            if adjacent:  # the interface is resolved by the fractions: the exact sign
+                s = 1.0 if p > 0.0 else -1.0
+            if s >= 0.0:
+                gx = max(max(a, 0.0) ** 2, min(b, 0.0) ** 2)
+                gy = max(max(cc, 0.0) ** 2, min(d, 0.0) ** 2)
+            else:
+                gx = max(min(a, 0.0) ** 2, max(b, 0.0) ** 2)
+                gy = max(min(cc, 0.0) ** 2, max(d, 0.0) ** 2)
+            out[i, j] = s * (1.0 - math.sqrt(gx + gy))
+
+
+@njit(cache=True)
+def _iterate_dmg(psi0, h, band, iterations, cfl):  # pragma: no cover - compiled
+    S, frac, zero, active = _setup_dmg(psi0, h, band)
+    nx, ny = psi0.shape
+    # local pseudo-time step: a node at fraction s from the interface needs dtau <= cfl s h
+    dtau = np.empty((nx, ny))
+    for i in range(nx):
+        for j in range(ny):
+            m = 1.0
+            for k in range(4):
+                if frac[k, i, j] > 0.0 and frac[k, i, j] < m:
+                    m = frac[k, i, j]
+            dtau[i, j] = cfl * h * m
+    psi = psi0.copy()
+    l0 = np.empty_like(psi)
+    l1 = np.empty_like(psi)
+    for _ in range(iterations):
+        _rhs_dmg(psi, S, frac, zero, active, h, l0)
+        star = psi + dtau * l0
+        _rhs_dmg(star, S, frac, zero, active, h, l1)
+        psi += 0.5 * dtau * (l0 + l1)
+    return psi
