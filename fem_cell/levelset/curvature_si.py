@@ -22,7 +22,10 @@ edge both ``L`` and the curvature term use linearly extrapolated ghost nodes,
 so that the explicit and implicit Laplacians cancel exactly for a planar psi.
 
 ``I - dt C2 L`` is factorised once (``scipy.sparse.linalg.splu``) per
-(grid, dt, C2); a step is two triangular solves (about 3 ms at 180 x 90).
+(grid, dt, C2); a step is two pairs of triangular solves (about 4 ms at 180 x 90).
+Because forward Euler is unstable with the ENO2 upwinding of ``V_rest``,
+:meth:`SemiImplicitCurvature.step` wraps the split increment in Heun's
+predictor-corrector by default.
 """
 
 from __future__ import annotations
@@ -78,9 +81,12 @@ class SemiImplicitCurvature:
         Time step (bounded by the advective CFL of ``V_rest`` only).
     C2 : float
         Curvature coefficient, ``>= 0``.
+    stages : {2, 1}
+        Heun predictor-corrector on the preconditioned increment (default) or
+        Smereka's single step (see :meth:`step`).
     """
 
-    def __init__(self, grid: Grid, dt: float, C2: float):
+    def __init__(self, grid: Grid, dt: float, C2: float, stages: int = 2):
         if not dt > 0.0:
             raise ValueError(f"dt must be positive, got {dt!r}")
         if not C2 >= 0.0:
@@ -88,19 +94,41 @@ class SemiImplicitCurvature:
         self.grid = grid
         self.dt = float(dt)
         self.C2 = float(C2)
+        if stages not in (1, 2):
+            raise ValueError(f"stages must be 1 (Smereka) or 2 (Heun), got {stages!r}")
+        self.stages = stages
         self.L = laplacian_matrix(grid)
         n = grid.nx * grid.ny
         self._lu = splu((sp.identity(n, format="csr") - (self.dt * self.C2) * self.L).tocsc())
 
+    def explicit_rhs(self, psi: NDArray[np.float64], V_rest=None) -> NDArray[np.float64]:
+        """``C2 kappa |grad psi| - V_rest |grad psi|`` (central / Godunov ENO2), the explicit part."""
+        g = self.grid
+        rhs = self.C2 * kappa_grad_norm(psi, g.h)
+        if V_rest is not None:
+            v = np.broadcast_to(np.asarray(V_rest, dtype=float), g.shape)
+            rhs = rhs - v * godunov_norm(psi, v, g.h)
+        return rhs
+
+    def _increment(self, psi, V_rest):
+        """``(I - dt C2 L)^{-1} dt E(psi)``: one preconditioned explicit increment."""
+        return self._lu.solve(self.dt * self.explicit_rhs(psi, V_rest).ravel()).reshape(self.grid.shape)
+
     def step(self, psi: NDArray[np.float64], V_rest=None) -> NDArray[np.float64]:
-        """``psi^{n+1}`` from ``psi^n`` and the rest of the normal speed ``V_rest`` (nodes or scalar; ``None`` = 0)."""
+        """``psi^{n+1}`` from ``psi^n`` and the rest of the normal speed ``V_rest`` (nodes or scalar; ``None`` = 0).
+
+        With ``stages=1`` this is Smereka's scheme, ``(I - dt C2 L)(psi^{n+1} - psi^n) = dt E(psi^n)``
+        (the form above, rearranged). With ``stages=2`` (default) the same preconditioned
+        increment is used in Heun's predictor-corrector,
+        ``psi^{n+1} = psi^n + (d(psi^n) + d(psi^n + d(psi^n))) / 2``: forward Euler is unstable
+        with the ENO2 upwind differences of ``V_rest``, Heun is not (amplification of the curvature
+        modes ``1 - r + r^2/2``, ``r`` in ``[0, 1)``). Still first order in time.
+        """
         g = self.grid
         g.check(psi, "psi")
         psi = np.asarray(psi, dtype=float)
-        a = self.dt * self.C2
-        flat = psi.ravel()
-        rhs = flat - a * (self.L @ flat) + a * kappa_grad_norm(psi, g.h).ravel()
-        if V_rest is not None:
-            v = np.broadcast_to(np.asarray(V_rest, dtype=float), g.shape)
-            rhs = rhs - self.dt * (v * godunov_norm(psi, v, g.h)).ravel()
-        return self._lu.solve(rhs).reshape(g.shape)
+        d1 = self._increment(psi, V_rest)
+        if self.stages == 1:
+            return psi + d1
+        d2 = self._increment(psi + d1, V_rest)
+        return psi + 0.5 * (d1 + d2)

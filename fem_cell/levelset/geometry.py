@@ -136,7 +136,7 @@ def curvature(
         num = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
         # |grad psi| ~ 0 only at isolated medial-axis nodes: kappa is undefined there, report 0
         ok = g2 > 1e-12 * max(float(np.mean(g2)), _TINY)
-        kappa = np.where(ok, num / np.maximum(g2, _TINY) ** 1.5, 0.0)
+        kappa = np.where(ok, num, 0.0) / np.where(ok, g2, 1.0) ** 1.5
     elif method == "div_n":
         nx_, ny_ = normals(psi, h)
         kappa = _derivatives(nx_, h)[0] + _derivatives(ny_, h)[1]
