@@ -124,8 +124,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "(paper: alpha = 50)", **POSITIVE),
         "velocity_lag": Key("int", 100, "velocity from centroid differences over this many steps (paper: 100)",
                             check=lambda n: n >= 1, allowed="an integer >= 1"),
-        "reinit_subcell": Key("bool", True, "Russo-Smereka sub-cell fix in the reinitialisation (false: plain "
-                              "smoothed-sign SSO)"),
+        "reinit_subcell": Key("str", "second-order", "sub-cell fix of the reinitialisation: 'second-order' "
+                              "(du Chene-Min-Gibou), 'rs' (Russo-Smereka), 'none' (plain smoothed-sign SSO)",
+                              choices=("second-order", "rs", "none")),
+        "reinit_preserve_area": Key("bool", True, "add the constant to psi after each reinitialisation that keeps "
+                                    "its sub-cell area (removes the O(h^2) per-call drift of the contour)"),
         "ghost": Key("str", "snap", "ghost values of FTCS: 'snap' (linear extrapolation; a node closer than "
                      "theta_min h to the boundary is interpolated), 'linear' (extrapolation with theta clamped "
                      "at theta_min), 'node' (b = b0 at the outside node)", choices=("snap", "linear", "node")),
@@ -161,7 +164,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "tol": Key("float", 1e-8, "fixed-point mode: tolerance on the relative change of g, s0 and k", **POSITIVE),
         "mesher": Key("str", "mapped", "'mapped': one disk mesh mapped onto each shape (smooth map T); "
                       "'gmsh': a new mesh per iteration", choices=("mapped", "gmsh")),
-        "modes": Key("int", 16, "fixed-point mode: cosine terms of the flux fit", check=lambda n: n >= 1,
+        "modes": Key("int", 8, "fixed-point mode: cosine terms of the flux fit", check=lambda n: n >= 1,
                      allowed="an integer >= 1"),
         "damping": Key("float", 1.0, "fixed-point mode: relaxation omega of g <- (1-omega) g + omega T(g)",
                        check=lambda w: 0 < w <= 1, allowed="a number in (0, 1]"),

@@ -60,8 +60,9 @@ def fold_angle(phi: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.abs(np.remainder(np.asarray(phi, dtype=float) + math.pi, 2.0 * math.pi) - math.pi)
 
 
-def arclength_boundary(shape: TravelingShape, size: float) -> ResampledBoundary:
-    """The shape's boundary as a periodic spline in exact arc length, resampled at about ``size``.
+def arclength_boundary(shape: TravelingShape, size: float, segments: int | None = None) -> ResampledBoundary:
+    """The shape's boundary as a periodic spline in exact arc length, resampled at about ``size``
+    (or at exactly ``segments`` points).
 
     The shape step returns points equally spaced in arc length, so the
     spline's parameter is the arc length itself (no chord-length estimate).
@@ -70,7 +71,7 @@ def arclength_boundary(shape: TravelingShape, size: float) -> ResampledBoundary:
     length = 2.0 * shape.s0
     s = np.linspace(0.0, length, len(pts) + 1)
     spline = CubicSpline(s, np.vstack([pts, pts[:1]]), bc_type="periodic")
-    m = max(12, int(math.ceil(length / size)))
+    m = segments if segments is not None else max(12, int(math.ceil(length / size)))
     st = np.linspace(0.0, length, 2 * m + 1)[:-1]
     samples = spline(st)
     return ResampledBoundary(samples[0::2].copy(), samples[1::2].copy(), length, spline)
@@ -194,7 +195,7 @@ class FieldSolver:
             if self._disk is None:
                 segments = max(12, int(math.ceil(2.0 * shape.s0 / self.mesh_size)))
                 self._disk = DiskMap(segments, self.order)
-            cm = self._disk.map_to(arclength_boundary(shape, 2.0 * shape.s0 / self._disk.segments))
+            cm = self._disk.map_to(arclength_boundary(shape, 0.0, segments=self._disk.segments))
             self.solver.set_mesh(cm, initial=self.params.b0)
             b_init = self._prev
         else:

@@ -98,7 +98,7 @@ class TravelingSettings:
     mesher: str = "mapped"
     adjust: float = 5.5
     fit_degree: int = 12
-    modes: int = 16
+    modes: int = 8
     iterations: int | None = None
     tol: float = 1e-8
     damping: float = 1.0

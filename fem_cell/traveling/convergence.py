@@ -1,0 +1,91 @@
+"""Mesh convergence of the traveling domain: s0, k and area against the mesh size, both modes.
+
+Run::
+
+    .venv/bin/python -m fem_cell.traveling.convergence [--mode paper|fixed-point|both] [--degree 1|2]
+                                                       [--sizes 0.04 0.02 0.01 0.005] [--n 2000]
+
+Prints a markdown table per mode: h, cells, s0, k, area, iterations, and the
+successive differences ``d_i = |q(h_i) - q(h_{i+1})|`` with the observed
+order ``log2(d_i / d_{i+1})`` (reference-free: halving ``h`` each level).
+In paper mode the ``h`` of ``(b0 - b(Q_i))/h`` is the mesh size, as the
+paper's grid size was both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from ..model import ModelParams
+from .fixedpoint import TravelingSettings, iterate
+
+__all__ = ["study", "table", "main", "observed_orders"]
+
+
+def study(mode: str, sizes: list[float], degree: int = 1, n: int = 2000, mesher: str = "mapped",
+          params: ModelParams | None = None, tol: float = 1e-9) -> list[dict]:
+    """Run :func:`iterate` at each mesh size; one row per size."""
+    rows = []
+    for h in sizes:
+        t0 = time.perf_counter()
+        st = TravelingSettings(mode=mode, mesh_size=h, degree=degree, curved=degree == 2, n=n, mesher=mesher,
+                               tol=tol)
+        r = iterate(params or ModelParams(), st)
+        rows.append({"h": h, "cells": r.field.cell_mesh.num_cells, "s0": r.s0, "k": r.k, "area": r.area,
+                     "iterations": len(r.history), "residual": r.history[-1]["residual"],
+                     "converged": r.converged, "seconds": time.perf_counter() - t0})
+    return rows
+
+
+def observed_orders(rows: list[dict], key: str) -> tuple[list[float], list[float]]:
+    """Successive differences of ``key`` and the orders between them (sizes halving)."""
+    q = np.array([r[key] for r in rows])
+    d = np.abs(np.diff(q))
+    hr = np.array([rows[i]["h"] / rows[i + 1]["h"] for i in range(len(rows) - 1)])
+    orders = [math.log(d[i] / d[i + 1]) / math.log(hr[i]) if d[i + 1] > 0 else math.nan for i in range(len(d) - 1)]
+    return list(d), orders
+
+
+def table(rows: list[dict], title: str) -> str:
+    """Markdown table with the successive differences and observed orders."""
+    out = [f"### {title}", "", "| h | cells | s0 | k | area | its | residual | d s0 | order | d k | order | d area "
+           "| order | s |", "|" + "---|" * 14]
+    diffs = {key: observed_orders(rows, key) for key in ("s0", "k", "area")}
+    for i, r in enumerate(rows):
+        cells = [f"{r['h']:.4g}", str(r["cells"]), f"{r['s0']:.8f}", f"{r['k']:.8f}", f"{r['area']:.8f}",
+                 str(r["iterations"]), f"{r['residual']:.1e}"]
+        for key in ("s0", "k", "area"):
+            d, o = diffs[key]
+            cells.append(f"{d[i]:.2e}" if i < len(d) else "")
+            cells.append(f"{o[i - 1]:.2f}" if 1 <= i <= len(o) else "")
+        cells.append(f"{r['seconds']:.1f}")
+        out.append("| " + " | ".join(cells) + " |")
+    out.append("")
+    out.append("d q on the row of h_i is |q(h_i) - q(h_{i+1})|; order on that row is log(d_{i-1}/d_i)/log(h ratio).")
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--mode", choices=["paper", "fixed-point", "both"], default="both")
+    p.add_argument("--degree", type=int, choices=[1, 2], default=1)
+    p.add_argument("--sizes", type=float, nargs="+", default=[0.04, 0.02, 0.01, 0.005])
+    p.add_argument("--n", type=int, default=2000)
+    p.add_argument("--mesher", choices=["mapped", "gmsh"], default="mapped")
+    a = p.parse_args(argv)
+    modes = ["paper", "fixed-point"] if a.mode == "both" else [a.mode]
+    for mode in modes:
+        rows = study(mode, a.sizes, a.degree, a.n, a.mesher)
+        print(table(rows, f"{mode} mode, P{a.degree}{' curved' if a.degree == 2 else ''}, mesher {a.mesher}, "
+                    f"n = {a.n}"), flush=True)
+        print()
+
+
+if __name__ == "__main__":
+    import fem_cell  # noqa: F401  (runtime settings first)
+
+    main()

@@ -1,0 +1,135 @@
+"""Field step of the traveling domain: the disk at rest against the 1D radial solution, meshers, paper gradient."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import fem_cell  # noqa: F401
+from fem_cell.errors import SolverFailure
+from fem_cell.fe.exact import radial_steady
+from fem_cell.model import ModelParams
+from fem_cell.shapes import polygon_area
+from fem_cell.traveling.fieldstep import (DiskMap, FieldSolver, arclength_boundary, fe_boundary_flux, fold_angle,
+                                          paper_gradient)
+from fem_cell.traveling.shooting import solve_shape
+
+PARAMS = ModelParams()
+SIZES = [0.08, 0.04, 0.02, 0.01]
+
+
+def rate(hs, errs) -> float:
+    return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+
+
+@pytest.fixture(scope="module")
+def disk_shape():
+    """The circle of g = 0.2 from the shape step, with the speed set to 0 (the disk at rest)."""
+    sh = solve_shape(lambda p: np.full_like(p, 0.2), PARAMS, n=1000)
+    return replace(sh, k=0.0)
+
+
+@pytest.fixture(scope="module")
+def disk_reference(disk_shape):
+    return radial_steady(disk_shape.s0 / math.pi, PARAMS.b0, PARAMS.gamma, PARAMS.diffusion_factor)
+
+
+def _disk_flux_errors(shape, ref, degree, curved, mesher="mapped"):
+    errs = []
+    for h in SIZES:
+        fs = FieldSolver(PARAMS, h, degree=degree, curved=curved, mesher=mesher)
+        res = fs.solve(shape)
+        assert res.newton.converged
+        phi, g, w = fe_boundary_flux(fs)
+        errs.append(float(np.sqrt(np.dot(w, (g / ref.grad_b - 1.0) ** 2) / w.sum())))
+        fs.close()
+    return errs
+
+
+def test_disk_at_rest_p1_flux_first_order(disk_shape, disk_reference):
+    """P1 on the mapped (straight-sided) disk mesh: the consistent flux converges at first order."""
+    errs = _disk_flux_errors(disk_shape, disk_reference, 1, False)
+    r = rate(SIZES, errs)
+    assert r >= 1.0 - 0.2, f"observed order {r:.2f}, errors {errs}"
+    # measured: 5.3e-3, 1.7e-3, 7.5e-4, 3.4e-4 (order 1.30; docs/traveling.md); bound with a 3x margin
+    assert errs[-1] < 1e-3, errs
+
+
+def test_disk_at_rest_p2_curved_flux_second_order(disk_shape, disk_reference):
+    """P2 on the curved mapped mesh: second order (as the FE core's own disk test)."""
+    errs = _disk_flux_errors(disk_shape, disk_reference, 2, True)
+    r = rate(SIZES, errs)
+    assert r >= 2.0 - 0.2, f"observed order {r:.2f}, errors {errs}"
+    # measured: 1.8e-3, 4.7e-4, 1.3e-4, 3.2e-5 (order 1.94)
+    assert errs[-1] < 1e-4, errs
+
+
+def test_disk_at_rest_b_matches_radial_profile(disk_shape, disk_reference):
+    fs = FieldSolver(PARAMS, 0.02, degree=2, curved=True)
+    res = fs.solve(disk_shape)
+    x = res.b.function_space.tabulate_dof_coordinates()[:, :2]
+    r = np.minimum(np.hypot(x[:, 0], x[:, 1]), disk_reference.R)
+    assert np.max(np.abs(res.b.x.array - disk_reference.b(r))) < 1e-6 * PARAMS.b0
+
+
+def test_paper_gradient_first_order_on_the_disk(disk_shape, disk_reference):
+    """(b0 - b(Q_i))/h is a one-sided difference: first order in h (b'' = O(1) at the boundary)."""
+    errs = []
+    for h in SIZES:
+        fs = FieldSolver(PARAMS, h)
+        res = fs.solve(disk_shape)
+        phi, g = paper_gradient(res, disk_shape, h, PARAMS.b0)
+        assert phi.shape == (len(disk_shape.polygon),) and np.all((phi >= 0) & (phi <= math.pi))
+        errs.append(float(np.abs(g / disk_reference.grad_b - 1.0).max()))
+    r = rate(SIZES, errs)
+    assert r >= 1.0 - 0.2, f"observed order {r:.2f}, errors {errs}"
+    # measured (max relative): 0.132, 0.068, 0.034, 0.0174 (order 0.97)
+    assert errs[-1] < 0.03, errs
+
+
+def test_mapped_and_gmsh_meshers_agree(disk_reference):
+    """A non-circular shape, moving: the two meshers give the same flux to discretisation accuracy."""
+    sh = solve_shape(lambda p: 0.2 + 0.05 * np.cos(p), PARAMS, n=1000)
+    out = {}
+    for mesher in ("mapped", "gmsh"):
+        fs = FieldSolver(PARAMS, 0.02, degree=2, curved=True, mesher=mesher)
+        res = fs.solve(sh)
+        assert res.newton.converged
+        # the mesh covers the shape: area of the boundary polygon vs the ODE area
+        assert polygon_area(res.cell_mesh.boundary) == pytest.approx(sh.area, rel=1e-3)
+        phi, g, w = fe_boundary_flux(fs)
+        out[mesher] = np.dot(w, g) / w.sum()
+    assert out["mapped"] == pytest.approx(out["gmsh"], rel=1e-4)
+
+
+def test_mapped_mesh_boundary_is_the_shape():
+    sh = solve_shape(lambda p: 0.2 + 0.05 * np.cos(p), PARAMS, n=1000)
+    disk = DiskMap(64)
+    cm = disk.map_to(arclength_boundary(sh, 0.0, segments=64))
+    s = np.linspace(0.0, 2 * sh.s0, 65)[:-1]
+    assert np.allclose(cm.boundary, cm.resampled.spline(s), atol=1e-9)
+    # the rightmost point first, on the x-axis, at the shape's x extent
+    assert cm.boundary[0, 1] == pytest.approx(0.0, abs=1e-12)
+    assert cm.boundary[0, 0] == pytest.approx(sh.polygon[:, 0].max(), abs=1e-9)
+
+
+def test_fold_angle():
+    phi = np.array([0.0, 1.0, math.pi, -1.0, 2 * math.pi - 1.0, -math.pi])
+    assert np.allclose(fold_angle(phi), [0.0, 1.0, math.pi, 1.0, 1.0, math.pi])
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="mesher"):
+        FieldSolver(PARAMS, 0.05, mesher="delaunay")
+    with pytest.raises(ValueError, match="mesh_size"):
+        FieldSolver(PARAMS, -1.0)
+    with pytest.raises(ValueError, match="curved"):
+        FieldSolver(PARAMS, 0.05, degree=1, curved=True)
+
+
+def test_paper_gradient_q_outside_is_reported(disk_shape):
+    fs = FieldSolver(PARAMS, 0.05)
+    res = fs.solve(disk_shape)
+    with pytest.raises(SolverFailure, match="outside"):
+        paper_gradient(res, disk_shape, 2.0, PARAMS.b0)  # h larger than the cell
