@@ -108,7 +108,7 @@ def richardson(values: Sequence[float], ratio: float = 2.0) -> tuple[float, floa
     if d1 * d2 <= 0 or abs(d2) >= abs(d1):
         return float(q3), math.nan
     p = math.log(d1 / d2) / math.log(ratio)
-    return float(q3 + d2 / (ratio**p - 1.0)), float(p)
+    return float(q3 - d2 / (ratio**p - 1.0)), float(p)
 
 
 def lsq_rate(h: Sequence[float], err: Sequence[float]) -> float:

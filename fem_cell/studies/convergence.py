@@ -143,20 +143,20 @@ def convergence(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[
 
     write_rows_csv(out / "convergence.csv", rows)
     _plot(out / "convergence.png", rows, fams, ref_name)
-    md = [f"# Convergence study: {scene.source}\n", f"Sizing: {why}.\n",
+    md = [f"# Convergence study: {scene.source}\n\n", f"Sizing: {why}.\n\n",
           f"Reference: Richardson extrapolation of the three finest {ref_name} levels "
-          f"(observed orders there: " + ", ".join(f"{q} {ref_order[q]:.2f}" for q in QUANTITIES) + ").\n",
+          f"(observed orders there: " + ", ".join(f"{q} {ref_order[q]:.2f}" for q in QUANTITIES) + ").\n\n",
           "| quantity | reference |\n|---|---|\n" + "".join(f"| {q} | {ref[q]:.8g} |\n" for q in QUANTITIES)]
     for fam in fams:
         fam_rows = [r for r in rows if r["family"] == fam.name]
-        md.append(f"\n## {fam.name}\n")
+        md.append(f"\n## {fam.name}\n\n")
         md.append(markdown_table(fam_rows, ["h", "status", "area", "err_area", "perimeter", "err_perimeter", "xc",
                                             "err_xc", "vx", "err_vx", "err_boundary", "wall_s"]))
         o = orders[fam.name]
         md.append("\nObserved order (least squares over the levels, against the reference): "
                   + ", ".join(f"{q} {o[q]:.2f}" for q in (*QUANTITIES, "boundary")) + ".\n")
         md.append("Self-extrapolation of this family: " + ", ".join(
-            f"{q} {o['self'][q][0]:.6g} (p = {o['self'][q][1]:.2f})" for q in QUANTITIES) + ".\n")
+            f"{q} {o['self'][q][0]:.6g} (p = {o['self'][q][1]:.2f})" for q in QUANTITIES) + ".\n\n")
     md.append("\n![convergence](convergence.png)\n")
     (out / "convergence.md").write_text("".join(md))
     return {"rows": rows, "orders": orders, "reference": ref, "reference_family": ref_name, "sizing": why}

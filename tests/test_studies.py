@@ -1,0 +1,64 @@
+"""Study tools on exact data, and the studies themselves in their quick size."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fem_cell.scene import load_scene
+from fem_cell.studies import convergence, stability
+from fem_cell.studies.common import contour_distance, fit_extent, lsq_rate, richardson
+
+
+def test_richardson_recovers_limit_and_order():
+    for p in (1.0, 2.0, 1.5):
+        q = [3.0 + 0.7 * h**p for h in (0.1, 0.05, 0.025, 0.0125)]
+        ref, order = richardson(q)
+        assert ref == pytest.approx(3.0, abs=1e-12) and order == pytest.approx(p, abs=1e-9)
+    ref, order = richardson([1.0, 1.2, 1.1])  # not monotone: no order, finest value
+    assert ref == 1.1 and math.isnan(order)
+
+
+def test_lsq_rate_exact_on_power_law():
+    h = np.array([0.1, 0.05, 0.025])
+    assert lsq_rate(h, 2.0 * h**2) == pytest.approx(2.0, abs=1e-12)
+
+
+def test_contour_distance_of_concentric_circles():
+    th = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    a = np.c_[np.cos(th), np.sin(th)]
+    mean, hausdorff = contour_distance(a, 1.1 * a)
+    # polygons inscribed in circles: distances are 0.1 up to the chord sag R(1 - cos(pi/400)) ~ 3e-5
+    assert mean == pytest.approx(0.1, abs=1e-4) and hausdorff == pytest.approx(0.1, abs=1e-4)
+
+
+def test_fit_extent_covers_path_on_grid_lines():
+    s = load_scene()
+    ext = fit_extent(s, 0.5)
+    s0 = math.pi * 0.5
+    assert ext[0] <= -0.75 and ext[1] >= 0.75 + 2 * 5 / s0**2 * 0.5 and ext[2] <= -0.75 and ext[3] >= 0.75
+    for v, o in zip(ext, (-1.5, -1.5, -1.5, -1.5)):
+        n = (v - o) / s.h
+        assert abs(n - round(n)) < 1e-9  # on the scene's grid lines
+
+
+def test_convergence_quick(tmp_path):
+    res = convergence(load_scene(), tmp_path, quick=True)
+    assert (tmp_path / "convergence.png").exists() and (tmp_path / "convergence.csv").exists()
+    fams = {r["family"] for r in res["rows"]}
+    assert "FD" in fams and all(r["status"] == "ok" for r in res["rows"])
+    # the errors of the finest level of each family are small against the reference (T = 0.01: the
+    # boundary moved ~0.03); the full-size orders are in docs/validation.md
+    for fam in fams:
+        finest = [r for r in res["rows"] if r["family"] == fam][-1]
+        assert finest["err_area"] < 0.01 * finest["area"], finest
+
+
+def test_stability_quick_classifies_ftcs_by_its_limit(tmp_path):
+    res = stability(load_scene(), tmp_path, quick=True)
+    fd = [r for r in res["rows"] if r["method"] == "fd"]
+    # FTCS on b is stable below dt = h^2/(4 b0) and blows up above it (von Neumann; at the limit itself the
+    # checkerboard mode is neutral, so factor 1.0 may go either way and is not asserted)
+    assert all(r["class"] != "blown up" for r in fd if r["factor"] <= 0.8), fd
+    assert all(r["class"] == "blown up" for r in fd if r["factor"] >= 1.33), fd
+    assert (tmp_path / "stability.png").exists()
