@@ -55,6 +55,9 @@ log = logging.getLogger(__name__)
 #: Perimeter used for s0 = P/2 in V_n: the paper's divergence-theorem integral, or the zero contour's length.
 PERIMETERS = ("paper", "contour")
 
+#: ``method.fd.reinit_subcell`` -> the ``subcell`` argument of :func:`fem_cell.levelset.reinit.reinitialize`.
+_SUBCELL = {"second-order": True, "rs": "rs", "none": False}
+
 #: Default dt = h^2 / (DT_FACTOR f b0), as in the paper.
 DT_FACTOR = 5.0
 
@@ -62,11 +65,12 @@ DT_FACTOR = 5.0
 class FDOptions:
     """The ``[method.fd]`` settings, validated (see :data:`fem_cell.scene.SCHEMA`)."""
 
-    __slots__ = ("reinit_every", "reinit_band", "reinit_subcell", "velocity_lag", "ghost", "theta_min",
+    __slots__ = ("reinit_every", "reinit_band", "reinit_subcell", "reinit_preserve_area", "velocity_lag", "ghost", "theta_min",
                  "gradb_outside", "extension_band", "perimeter", "kappa_clip", "blowup_tol")
 
     def __init__(self, values: dict):
-        defaults = dict(reinit_every=100, reinit_band=50.0, reinit_subcell=True, velocity_lag=100, ghost="snap",
+        defaults = dict(reinit_every=100, reinit_band=50.0, reinit_subcell="second-order", reinit_preserve_area=True,
+                        velocity_lag=100, ghost="snap",
                         theta_min=0.25, gradb_outside="extend", extension_band=6.0, perimeter="paper",
                         kappa_clip=True, blowup_tol=1e-3)
         unknown = set(values) - set(defaults)
@@ -79,6 +83,8 @@ class FDOptions:
             raise ValueError(f"method.fd.gradb_outside must be one of {list(OUTSIDE)}, got {self.gradb_outside!r}")
         if self.perimeter not in PERIMETERS:
             raise ValueError(f"method.fd.perimeter must be one of {list(PERIMETERS)}, got {self.perimeter!r}")
+        if self.reinit_subcell not in _SUBCELL:
+            raise ValueError(f"method.fd.reinit_subcell must be one of {list(_SUBCELL)}, got {self.reinit_subcell!r}")
         if not 0.0 < self.theta_min <= 1.0:
             raise ValueError(f"method.fd.theta_min must be in (0, 1], got {self.theta_min!r}")
 
@@ -175,7 +181,8 @@ class FDStepper:
                 raise SolverFailure(f"fd: the level set became non-finite at t = {self.t + dt:.6g} "
                                     f"(step {self.steps}); reduce time.dt (used {dt:.4g})",
                                     t=self.t + dt, step=self.steps)
-            psi = reinitialize(psi, h, band=o.reinit_band, subcell=o.reinit_subcell)
+            psi = reinitialize(psi, h, band=o.reinit_band, subcell=_SUBCELL[o.reinit_subcell],
+                               preserve_area=o.reinit_preserve_area)
             self._times["reinit"] += clock() - t3
         self.psi = psi
         if p.solves_b:
