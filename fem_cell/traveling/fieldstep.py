@@ -189,12 +189,14 @@ class FieldSolver:
             If Newton does not converge.
         """
         if self.mesher == "mapped":
-            if self._disk is not None and abs(2.0 * shape.s0 / self._disk.segments / self.mesh_size - 1.0) > 0.2:
-                # the shape has grown or shrunk a lot (early iterations): a new reference disk
+            # M = round(L / h) boundary edges, with a little hysteresis: the reference disk is rebuilt only
+            # while the perimeter still changes (early iterations), so at a fixed point M depends on the
+            # fixed point alone, not on the start
+            target = 2.0 * shape.s0 / self.mesh_size
+            if self._disk is not None and abs(target - self._disk.segments) > 0.55:
                 self._disk, self._prev = None, None
             if self._disk is None:
-                segments = max(12, int(math.ceil(2.0 * shape.s0 / self.mesh_size)))
-                self._disk = DiskMap(segments, self.order)
+                self._disk = DiskMap(max(12, int(round(target))), self.order)
             cm = self._disk.map_to(arclength_boundary(shape, 0.0, segments=self._disk.segments))
             self.solver.set_mesh(cm, initial=self.params.b0)
             b_init = self._prev

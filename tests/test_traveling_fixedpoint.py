@@ -1,0 +1,132 @@
+"""The map T and its iteration: fixed point from two starts, paper mode, fits, outputs, bad input."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import fem_cell  # noqa: F401
+from fem_cell.model import ModelParams
+from fem_cell.scene import load_scene, scene_from_dict
+from fem_cell.shapes import polygon_area, read_polygon_file
+from fem_cell.traveling import TravelingSettings, iterate, run_traveling
+from fem_cell.traveling.fits import CosineSeries, cosine_fit, polyfit_shift
+
+PARAMS = ModelParams()
+EPS = math.sqrt(np.finfo(float).eps)
+COARSE = dict(mesh_size=0.05, n=400)
+
+
+@pytest.fixture(scope="module")
+def two_starts():
+    """Fixed-point mode on a coarse mesh from the paper's g = 1 + phi/pi and from g = 0.05 + 0.1 cos(phi)."""
+    st = TravelingSettings(mode="fixed-point", tol=1e-8, **COARSE)
+    a = iterate(PARAMS, st)
+    b = iterate(PARAMS, st, g0=lambda p: 0.05 + 0.1 * np.cos(p))
+    return st, a, b
+
+
+def test_fixed_point_reaches_tolerance_from_two_starts(two_starts):
+    st, a, b = two_starts
+    for r in (a, b):
+        assert r.converged, r.history[-1]
+        last = r.history[-1]
+        assert last["residual"] <= st.tol and last["ds0"] <= st.tol and last["dk"] <= st.tol
+    # the same fixed point: with contraction c per step the distance to it is <= tol c/(1-c) per start
+    for key in ("s0", "k", "area"):
+        va, vb = getattr(a, key), getattr(b, key)
+        assert abs(va - vb) <= 2 * st.tol * abs(va), (key, va, vb)
+    gphi = np.linspace(0, math.pi, 101)
+    assert np.max(np.abs(a.g(gphi) - b.g(gphi))) <= 2 * st.tol * np.max(np.abs(a.g(gphi)))
+
+
+def test_fixed_point_contracts(two_starts):
+    """The residual falls geometrically; the contraction factor (measured ~0.05) is well below 1."""
+    _, a, _ = two_starts
+    c = [r["contraction"] for r in a.history[2:]]
+    assert max(c) < 0.2, c
+
+
+def test_fixed_point_is_a_fixed_point(two_starts):
+    """At the end, T(g) = g and k cos(phi) = V_n with g = the smoothed flux of the last field step."""
+    _, a, _ = two_starts
+    gphi = np.linspace(0, math.pi, 201)
+    assert np.max(np.abs(a.g_next(gphi) - a.g(gphi))) <= 1e-8 * np.max(a.g(gphi))
+    # the smooth fit stays close to the raw consistent flux: P1 noise at h = 0.05, measured rms 0.27 %
+    rel = a.g_next(a.raw_phi) / a.raw_grad - 1.0
+    assert np.sqrt(np.mean(rel**2)) < 0.005
+
+
+def test_paper_mode_applies_the_shift():
+    st = TravelingSettings(mode="paper", iterations=3, **COARSE)
+    r = iterate(PARAMS, st)
+    assert r.converged and len(r.history) == 3
+    for rec in r.history:
+        assert rec["shift"] == pytest.approx(0.45 * rec["grad_min"], rel=1e-12)  # (adjust - 1)/10 M, adjust 5.5
+    # the shift lowers g, so the paper's cell is larger than the fixed point's (measured: 0.515 vs 0.493)
+    fp = iterate(PARAMS, TravelingSettings(mode="fixed-point", iterations=3, **COARSE))
+    assert r.area > fp.area
+
+
+def test_cosine_fit_reproduces_a_cosine_series():
+    a = np.array([0.3, -0.1, 0.02, 0.005])
+    phi = np.linspace(0, math.pi, 50) ** 1.3 / math.pi**0.3  # uneven points
+    fit = cosine_fit(phi, CosineSeries(a)(phi), np.random.default_rng(1).uniform(0.5, 2, 50), modes=6)
+    assert np.allclose(fit.a[:4], a, atol=EPS) and np.allclose(fit.a[4:], 0, atol=EPS)
+    # even about 0 and pi
+    x = np.linspace(0, math.pi, 7)
+    assert np.allclose(fit(-x), fit(x)) and np.allclose(fit(2 * math.pi - x), fit(x))
+
+
+def test_polyfit_shift_reproduces_a_degree_12_polynomial():
+    rng = np.random.default_rng(2)
+    coef = rng.normal(size=13) * 0.1 ** np.arange(13)
+    phi = np.linspace(0, math.pi, 400)
+    vals = np.polynomial.polynomial.polyval(phi, coef) + 1.0
+    g, shift = polyfit_shift(phi, vals, 12, adjust=5.5)
+    assert shift == pytest.approx(0.45 * vals.min(), rel=1e-14)
+    assert np.max(np.abs(g(phi) + shift - vals)) < 1e3 * EPS * np.abs(vals).max()
+    g1, s1 = polyfit_shift(phi, vals, 12, adjust=1.0)  # adjust = 1: no shift
+    assert s1 == 0.0
+
+
+def test_fit_bad_input():
+    with pytest.raises(ValueError, match="fold"):
+        cosine_fit(np.array([0.0, 4.0]), np.array([1.0, 1.0]))
+    with pytest.raises(ValueError, match="same length"):
+        polyfit_shift(np.array([0.0, 1.0]), np.array([1.0]))
+    with pytest.raises(ValueError, match="modes"):
+        cosine_fit(np.array([0.0, 1.0]), np.array([1.0, 1.0]), modes=0)
+
+
+@pytest.mark.parametrize("bad, match", [(dict(mode="newton"), "mode"), (dict(damping=0.0), "damping"),
+                                        (dict(curved=True, degree=1), "curved"), (dict(mesher="x"), "mesher"),
+                                        (dict(n=2), "n = 2")])
+def test_settings_bad_input(bad, match):
+    with pytest.raises(ValueError, match=match):
+        TravelingSettings(**bad)
+
+
+def test_run_traveling_outputs(tmp_path):
+    """Every output is written; the boundary file starts a time-dependent scene."""
+    scene = load_scene(None, ["traveling.mesh_size=0.06", "traveling.n=300", "traveling.iterations=3"])
+    out = tmp_path / "tw"
+    r = run_traveling(scene, mode="paper", out_dir=out)
+    for name in ("summary.json", "history.csv", "b.xdmf", "b.h5", "b_contour.png", "b_surface.png", "flux.png",
+                 "boundary.txt", "boundary.vtu"):
+        assert (out / name).is_file(), name
+    summ = json.loads((out / "summary.json").read_text())
+    for key in ("s0", "k", "area", "perimeter", "iterations", "residual_history", "settings"):
+        assert key in summ
+    assert summ["s0"] == pytest.approx(r.s0) and summ["iterations"] == 3 == len(summ["residual_history"])
+    assert summ["settings"]["mesh_size"] == 0.06 and summ["settings"]["mode"] == "paper"
+    poly = read_polygon_file(out / "boundary.txt")
+    assert polygon_area(poly) == pytest.approx(r.area, rel=1e-4)
+    s = scene_from_dict({"shape": {"kind": "polygon", "file": str(out / "boundary.txt"), "center": [0.0, 0.0]}})
+    assert len(s.polygon) == len(poly)
+
+
+def test_run_traveling_rejects_unknown_option():
+    with pytest.raises(ValueError, match="unknown option"):
+        run_traveling(None, mode="paper", out_dir=None, meshsize=0.1)
