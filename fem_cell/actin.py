@@ -157,7 +157,9 @@ class ActinSolver:
         """
         old = None
         if self.cell_mesh is not None and initial is None:
-            old = (self.cell_mesh.mesh, self.b1, self.b2 if self._have_b2 else None, self._mass(self.b1),
+            # b1 is the last accepted b (advance_levels), so its mass is that of b
+            old = (self.cell_mesh.mesh, self.b1, self.b2 if self._have_b2 else None,
+                   self._mass(self.b) if np.array_equal(self.b.x.array, self.b1.x.array) else self._mass(self.b1),
                    self._area)
         msh = cell_mesh.mesh
         V = fenics.function_space(msh, "Lagrange", self.degree)
@@ -198,10 +200,11 @@ class ActinSolver:
              + f * b * ufl.inner(ufl.grad(b), ufl.grad(v))
              - self.k * b.dx(0) * v + gamma * b * v) * ufl.dx
         J = ufl.derivative(F, b, du)
-        self.F_form, self.J_form = fenics.form(F), fenics.form(J)
-        self._M_form = fenics.form(b * ufl.dx)
-        self._area = float(fem.assemble_scalar(fenics.form(c(1.0) * ufl.dx)))
-        self._bmass_form = fenics.form(v * ufl.ds)
+        tag = f"actin-p{self.degree}"
+        self.F_form, self.J_form = fenics.form(F, tag + "-F"), fenics.form(J, tag + "-J")
+        self._M_form = fenics.form(b * ufl.dx, tag + "-M")
+        self._area = float(fem.assemble_scalar(fenics.form(c(1.0) * ufl.dx(domain=msh), tag + "-A")))
+        self._bmass_form = fenics.form(v * ufl.ds, tag + "-ds")
         self.bdofs = fenics.boundary_dofs(V, self.cell_mesh.facets)
         self._bc0 = fenics.dirichletbc(PETSc.ScalarType(0.0), self.bdofs, V)
         for obj in (self._A, self._F, self._du):
@@ -216,7 +219,7 @@ class ActinSolver:
     def _mass(self, u: Any) -> float:
         if u is self.b:
             return float(fem.assemble_scalar(self._M_form))
-        return float(fem.assemble_scalar(fenics.form(u * ufl.dx)))
+        return float(fem.assemble_scalar(fenics.form(u * ufl.dx, f"actin-p{self.degree}-M")))
 
     @property
     def area(self) -> float:

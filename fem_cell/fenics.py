@@ -103,18 +103,92 @@ def jit_params() -> dict[str, Any]:
     return {"cache_dir": str(_runtime.cache_dir())}
 
 
-def form(ufl_form: Any):
-    """Compile (or fetch from the JIT cache) a UFL form into a DOLFINx form."""
-    if _NEW:  # pragma: no cover - DOLFINx >= 0.7
-        return fem.form(ufl_form, jit_options=jit_params())
-    return fem.form(ufl_form, jit_params=jit_params())
+#: (name, structure) -> (ufcx form, cffi module, code) of forms compiled in this process.
+_COMPILED: dict[str, tuple] = {}
+
+
+def form(ufl_form: Any, name: str | None = None):
+    """Compile (or fetch from the JIT cache) a UFL form into a DOLFINx form.
+
+    Parameters
+    ----------
+    ufl_form : ufl.Form
+    name : str, optional
+        A name for forms rebuilt on every new mesh. The first call compiles
+        it; later calls with the same name wrap the same compiled kernels
+        around the new mesh's spaces and coefficients without hashing the
+        UFL form again (``dolfinx.fem.form`` computes the UFL signature and
+        looks the module up on disk on every call: about 1 ms per form,
+        against 0.1 ms here). The kernels are kept per name and structure
+        (coordinate element, elements of the arguments and coefficients,
+        number of constants, integral types); a name must always denote the
+        same expression.
+    """
+    if name is None or _NEW:  # pragma: no cover - DOLFINx >= 0.7 has fem.compile_form/create_form
+        if _NEW:
+            return fem.form(ufl_form, jit_options=jit_params())
+        return fem.form(ufl_form, jit_params=jit_params())
+    coeffs = ufl_form.coefficients()
+    consts = ufl_form.constants()
+    args = ufl_form.arguments()
+    sd = ufl_form.subdomain_data()
+    (domain,) = list(sd.keys())
+    key = (str(domain.ufl_coordinate_element()), tuple(str(a.ufl_element()) for a in args),
+           tuple(str(c.ufl_element()) for c in coeffs), len(consts),
+           tuple(sorted(i.integral_type() for i in ufl_form.integrals())))
+    entry = _COMPILED.get((name, key))
+    if entry is None:
+        mesh = domain.ufl_cargo()
+        ufcx_form, module, code = dolfinx.jit.ffcx_jit(mesh.comm, ufl_form,
+                                                       form_compiler_params={"scalar_type": "double"},
+                                                       jit_params=jit_params())
+        entry = _COMPILED[(name, key)] = (ufcx_form, module, code)
+        log.debug("compiled form %r for %s", name, key)
+    ufcx_form, module, code = entry
+    mesh = domain.ufl_cargo()
+    V = [a.ufl_function_space()._cpp_object for a in args]
+    cpp_coeffs = [coeffs[ufcx_form.original_coefficient_position[i]]._cpp_object
+                  for i in range(ufcx_form.num_coefficients)]
+    cpp_consts = [c._cpp_object for c in consts]
+    (subdomains,) = list(sd.values())
+    IT = dolfinx.cpp.fem.IntegralType
+    subs = {IT.cell: subdomains.get("cell"), IT.exterior_facet: subdomains.get("exterior_facet"),
+            IT.interior_facet: subdomains.get("interior_facet"), IT.vertex: subdomains.get("vertex")}
+    return _FormClass(ufcx_form, V, cpp_coeffs, cpp_consts, subs, mesh, module.ffi, code)
+
+
+_FormClass = type("Form", (fem.forms.FormMetaClass, dolfinx.cpp.fem.Form_float64), {}) if not _NEW else None
+
+
+#: (family, degree, cell) -> (ufl element, ufcx element, ufcx dofmap, cffi module)
+_ELEMENTS: dict[tuple, tuple] = {}
 
 
 def function_space(mesh: Any, family: str = "Lagrange", degree: int = 1):
-    """Scalar Lagrange (or ``family``) space of ``degree`` on ``mesh``."""
+    """Scalar Lagrange (or ``family``) space of ``degree`` on ``mesh``.
+
+    The element is compiled once per process; a space on a new mesh then
+    only builds the dofmap (``FunctionSpace`` would look the element up in
+    the JIT cache again, about 2.5 ms).
+    """
     if _NEW:  # pragma: no cover
         return fem.functionspace(mesh, (family, degree))
-    return fem.FunctionSpace(mesh, (family, degree), jit_params=jit_params())
+    cell = mesh.ufl_cell()
+    key = (family, int(degree), str(cell))
+    entry = _ELEMENTS.get(key)
+    if entry is None:
+        ufl_element = ufl.FiniteElement(family, cell, degree)
+        (ufcx_element, ufcx_dofmap), module, _ = dolfinx.jit.ffcx_jit(mesh.comm, ufl_element,
+                                                                      jit_params=jit_params())
+        entry = _ELEMENTS[key] = (ufl_element, ufcx_element, ufcx_dofmap, module)
+    ufl_element, ufcx_element, ufcx_dofmap, module = entry
+    ffi, cpp = module.ffi, dolfinx.cpp
+    cpp_element = cpp.fem.FiniteElement(ffi.cast("uintptr_t", ffi.addressof(ufcx_element)))
+    cpp_mesh = getattr(mesh, "_mesh", mesh)
+    dofmap = cpp.fem.create_dofmap(mesh.comm, ffi.cast("uintptr_t", ffi.addressof(ufcx_dofmap)), mesh.topology,
+                                   cpp_element)
+    cppV = cpp.fem.FunctionSpace(cpp_mesh, cpp_element, dofmap)
+    return fem.FunctionSpace(mesh, ufl_element, cppV=cppV)
 
 
 def _coordinate_domain(degree: int):
@@ -144,7 +218,9 @@ def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: i
     cells = np.ascontiguousarray(cells, dtype=np.int64)
     if _NEW:  # pragma: no cover
         return dolfinx.mesh.create_mesh(comm, cells, x, domain)
-    return dolfinx.mesh.create_mesh(comm, cells, x, domain)
+    # 0.5.2's create_mesh first tries the bare array, and its TypeError (whose
+    # message prints both arrays) cost more than the mesh; pass the adjacency list.
+    return dolfinx.mesh.create_mesh(comm, dolfinx.cpp.graph.AdjacencyList_int64(cells), x, domain)
 
 
 def gmsh_triangle_perm(num_nodes: int) -> NDArray[np.int64]:
@@ -170,7 +246,9 @@ def dirichletbc(value: Any, dofs: NDArray[np.int32], V: Any = None):
     """A Dirichlet condition ``u = value`` at ``dofs``."""
     if V is None:
         return fem.dirichletbc(value, dofs)
-    return fem.dirichletbc(value, dofs, V)
+    if not _NEW:  # the C++ space directly: 0.5.2 tries the Python one first and catches a (slow) TypeError
+        return fem.dirichletbc(value, dofs, V._cpp_object)
+    return fem.dirichletbc(value, dofs, V)  # pragma: no cover
 
 
 def bb_tree(mesh: Any):

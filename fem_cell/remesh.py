@@ -114,7 +114,7 @@ def _check_polygon(polygon: ArrayLike, name: str = "polygon") -> NDArray[np.floa
     return pts
 
 
-def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12) -> ResampledBoundary:
+def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12, thin: float = 0.0) -> ResampledBoundary:
     """Resample a closed polygon at uniform arc length on a periodic cubic spline.
 
     Parameters
@@ -126,6 +126,13 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12) -> R
         Target spacing; ``M = max(min_points, ceil(L / size))`` points.
     min_points : int
         Lower bound on ``M``.
+    thin : float
+        Drop input vertices closer than ``thin`` to the previous kept one
+        before fitting. Marching-squares contours have vertices a tiny
+        fraction of a cell apart where the contour passes near a grid node;
+        an interpolating spline through those wiggles (its derivatives
+        amplify the O(h^2) vertex errors by 1/spacing). The FE stepper uses
+        a quarter of the grid spacing.
 
     Returns
     -------
@@ -139,7 +146,16 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12) -> R
     # Drop repeated vertices (zero chords break the chord-length parameter).
     chord = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
     keep = chord > 1e-12 * max(chord.max(), 1e-300)
-    pts, chord = pts[keep], chord[keep]
+    pts = pts[keep]
+    if thin > 0 and len(pts) > 6:
+        # one vectorised pass: drop a vertex that follows its predecessor within `thin`
+        # (isolated close pairs are what marching squares makes)
+        gap = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1)
+        close = gap < thin
+        close[0] = False
+        if (~close).sum() >= 6:
+            pts = pts[~close]
+    chord = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
     if len(pts) < 3:
         raise ValueError("polygon needs at least 3 distinct vertices")
     u = np.concatenate([[0.0], np.cumsum(chord)])

@@ -1,8 +1,19 @@
-"""The finite-element moving-boundary solver (issue 5).
+"""The finite-element moving-boundary solver (issue 5): ``fem-cell run SCENE --method fe``.
 
+* :mod:`fem_cell.fe.stepper` -- :class:`FEStepper`, one remesh + Newton + level-set step (a ``timeloop.Stepper``)
+* :mod:`fem_cell.fe.output`  -- b on its moving mesh for ParaView
 * :mod:`fem_cell.fe.exact`   -- exact and reference solutions used to verify it
+* :mod:`fem_cell.fe.verify`  -- the convergence studies of ``docs/fe_solver.md``
 """
 
 from __future__ import annotations
 
-__all__: list[str] = []
+from ..scene import Scene
+from .stepper import FEStepper, load_stepper
+
+__all__ = ["FEStepper", "make_stepper", "load_stepper"]
+
+
+def make_stepper(scene: Scene) -> FEStepper:
+    """The FE stepper for ``scene`` (what ``fem-cell run SCENE --method fe`` runs)."""
+    return FEStepper(scene)
