@@ -29,15 +29,17 @@ Run (about 1 minute per shape on one core)::
 
 Outputs under ``out_four_shapes_fd/``: one folder per shape (diagnostics.csv,
 summary.json, ParaView fields), ``fig1_area_perimeter.png``,
-``fig2_velocity.png``, ``fig3_positions.png`` and ``table1.md``.
+``fig2_velocity.png``, ``fig3_positions.png`` and ``table1.md``
+(``--no-run`` remakes the figures and the table from an existing folder).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from pathlib import Path
+
+import numpy as np
 
 import fem_cell  # noqa: F401  (runtime settings first)
 from fem_cell.fd import make_stepper
@@ -65,9 +67,13 @@ def run_shape(shape: str, out: Path, T: float | None, overrides: list[str]) -> d
 
 def boundaries(folder: Path) -> list[tuple[float, "object"]]:
     """Boundary polygons written by the run (``boundary.pvd``)."""
+    import contextlib
+    import io
+
     import meshio
 
-    return [(t, meshio.read(f).points[:, :2]) for t, f in iter_pvd(folder / "boundary.pvd")]
+    with contextlib.redirect_stderr(io.StringIO()):  # meshio warns that it drops the polyline cell
+        return [(t, meshio.read(f).points[:, :2]) for t, f in iter_pvd(folder / "boundary.pvd")]
 
 
 def figures(out: Path, shapes: tuple[str, ...]) -> list[Path]:
@@ -117,12 +123,27 @@ def figures(out: Path, shapes: tuple[str, ...]) -> list[Path]:
     return paths
 
 
-def table(summaries: dict[str, dict]) -> str:
-    """Table 1 (markdown): area, perimeter, vx, vy at the end of each run."""
-    rows = ["| initial domain | steps | t | area | perimeter | vx | vy |", "|---|---|---|---|---|---|---|"]
-    for s, m in summaries.items():
-        rows.append(f"| {s} | {m['steps']} | {m['t']:.4f} | {m['area']:.4f} | {m['perimeter']:.4f} | "
-                    f"{m['vx']:.4f} | {m['vy']:.4f} |")
+def table(out: Path, shapes: tuple[str, ...], window: float = 0.1) -> str:
+    """Table 1 (markdown) from the runs' diagnostics.
+
+    The paper's values at the last step (vertex-count area, ``int div n``
+    perimeter, centroid differences over the last 100 steps) oscillate as
+    grid nodes cross the boundary, so the means over the last ``window``
+    fraction of the run are given beside them (the velocity as the centroid's
+    displacement over that window).
+    """
+    rows = ["| initial domain | steps | t | area | perimeter | vx | vy | mean area | mean perimeter | mean vx | "
+            "mean vy |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in shapes:
+        d = read_diagnostics(out / s / "diagnostics.csv")
+        t = d["t"]
+        w = t >= t[-1] * (1.0 - window)
+        k = min(int(np.argmax(w)), len(t) - 2)
+        dt_w = t[-1] - t[k]
+        mvx, mvy = (d["xc"][-1] - d["xc"][k]) / dt_w, (d["yc"][-1] - d["yc"][k]) / dt_w
+        rows.append(f"| {s} | {int(d['steps'][-1])} | {t[-1]:.4f} | {d['area'][-1]:.4f} | {d['perimeter'][-1]:.4f} | "
+                    f"{d['vx'][-1]:.4f} | {d['vy'][-1]:.4f} | {d['area'][w].mean():.4f} | "
+                    f"{d['perimeter'][w].mean():.4f} | {mvx:.4f} | {mvy:.4f} |")
     return "\n".join(rows) + "\n"
 
 
@@ -131,23 +152,20 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT})")
     ap.add_argument("--shapes", nargs="+", default=list(SHAPES), choices=SHAPES, help="shapes to run (default all)")
     ap.add_argument("--T", type=float, default=None, help="end time (default: the scenes' 0.5556; CI: 0.01)")
+    ap.add_argument("--no-run", action="store_true", help="only remake the table and figures from --out")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every shape, e.g. --set method.fd.ghost='linear'")
     args = ap.parse_args()
     T = args.T if args.T is not None else (T_CI if os.environ.get("CI") else None)
     args.out.mkdir(parents=True, exist_ok=True)
-    summaries = {}
-    for s in args.shapes:
+    shapes = tuple(args.shapes)
+    for s in shapes if not args.no_run else ():
         m = run_shape(s, args.out, T, args.set)
         assert m["status"] == "ok", f"{s}: {m['message']}"
-        summaries[s] = m
         print(f"{s}: t = {m['t']:.4f}, area = {m['area']:.4f}, perimeter = {m['perimeter']:.4f}, "
               f"vx = {m['vx']:.4f}, vy = {m['vy']:.4f} ({m['steps']} steps, {m['wall_time_s']:.0f} s)")
-    text = table(summaries)
+    text = table(args.out, shapes)
     (args.out / "table1.md").write_text(text)
-    (args.out / "table1.json").write_text(json.dumps(
-        {s: {k: m[k] for k in ("steps", "t", "area", "perimeter", "vx", "vy")} for s, m in summaries.items()},
-        indent=1))
     print(text)
     for p in figures(args.out, tuple(args.shapes)):
         print("wrote", p)
