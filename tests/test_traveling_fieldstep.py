@@ -133,3 +133,15 @@ def test_paper_gradient_q_outside_is_reported(disk_shape):
     res = fs.solve(disk_shape)
     with pytest.raises(SolverFailure, match="outside"):
         paper_gradient(res, disk_shape, 2.0, PARAMS.b0)  # h larger than the cell
+
+
+def test_full_flux_form_is_half_form_with_half_speed_and_rate():
+    """Laplacian(b^2) + k b_x - gamma b = 0 is Laplacian(b^2/2) + (k/2) b_x - (gamma/2) b = 0: same b."""
+    sh = solve_shape(lambda p: 0.2 + 0.05 * np.cos(p), PARAMS, n=1000)
+    full = FieldSolver(PARAMS.with_(flux_form="full"), 0.04)
+    b_full = full.solve(sh).b.x.array.copy()
+    half = FieldSolver(PARAMS.with_(gamma=PARAMS.gamma / 2), 0.04)
+    b_half = half.solve(replace(sh, k=sh.k / 2)).b.x.array.copy()
+    assert np.max(np.abs(b_full - b_half)) < 1e-9 * PARAMS.b0
+    # |grad b| is the same field, so the flux term of V_n is too
+    assert np.allclose(fe_boundary_flux(full)[1], fe_boundary_flux(half)[1], rtol=1e-7)

@@ -130,3 +130,45 @@ def test_run_traveling_outputs(tmp_path):
 def test_run_traveling_rejects_unknown_option():
     with pytest.raises(ValueError, match="unknown option"):
         run_traveling(None, mode="paper", out_dir=None, meshsize=0.1)
+
+
+def _diff_rate(rows, key):
+    """Least-squares order of the successive differences |q(h_i) - q(h_{i+1})| against h_i."""
+    q = np.array([r[key] for r in rows])
+    h = np.array([r["h"] for r in rows])
+    d = np.abs(np.diff(q))
+    return float(np.polyfit(np.log(h[:-1]), np.log(d), 1)[0]), d
+
+
+@pytest.mark.parametrize("mode, expected, bound", [
+    ("fixed-point", 2.0, 1.5e-4),
+    pytest.param("paper", 1.0, 5e-3, marks=pytest.mark.slow),  # 15 iterations per level: ~25 s
+])
+def test_mesh_convergence_p1(mode, expected, bound):
+    """s0, k, area against the mesh size (h = 0.08 ... 0.01, P1): fixed point order 2, paper mode order 1.
+
+    Measured with n = 1000: d k = |k(h) - k(h/2)| ending at 7.8e-5 (fixed point, h = 0.02) and 2.8e-3
+    (paper mode); the tables for h = 0.04 ... 0.005 are in docs/traveling.md. ``bound`` is on that
+    finest difference of k (about 2x margin).
+    """
+    from fem_cell.traveling.convergence import study
+
+    rows = study(mode, [0.08, 0.04, 0.02, 0.01], degree=1, n=1000)
+    for key in ("s0", "k", "area"):
+        r, d = _diff_rate(rows, key)
+        assert r >= expected - 0.2, f"{mode} {key}: observed order {r:.2f}, differences {d}"
+    _, dk = _diff_rate(rows, "k")
+    assert dk[-1] < bound, dk
+
+
+@pytest.mark.slow
+def test_mesh_convergence_p2_curved_fixed_point():
+    """P2 on curved meshes: the fixed point converges at (measured) order 4 in s0, k, area."""
+    from fem_cell.traveling.convergence import study
+
+    rows = study("fixed-point", [0.08, 0.04, 0.02, 0.01], degree=2, n=2000, tol=1e-11)
+    for key in ("s0", "k", "area"):
+        r, d = _diff_rate(rows, key)
+        assert r >= 4.0 - 0.2, f"{key}: observed order {r:.2f}, differences {d}"
+    _, dk = _diff_rate(rows, "k")
+    assert dk[-1] < 1e-8, dk
