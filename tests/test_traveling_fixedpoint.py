@@ -172,3 +172,10 @@ def test_mesh_convergence_p2_curved_fixed_point():
         assert r >= 4.0 - 0.2, f"{key}: observed order {r:.2f}, differences {d}"
     _, dk = _diff_rate(rows, "k")
     assert dk[-1] < 1e-8, dk
+
+
+def test_run_traveling_quick_without_output():
+    """quick = True (used by the long-time study): coarse, a few seconds; out_dir = None writes nothing."""
+    r = run_traveling(None, mode="fixed-point", out_dir=None, quick=True)
+    assert r.converged and r.settings.m == 40 and r.settings.n == 300
+    assert r.s0 == pytest.approx(1.2443450, rel=1e-3)  # the fine-mesh fixed point (docs/traveling.md)

@@ -54,7 +54,7 @@ def settings_from_scene(scene: Any, mode: str = "paper", **options: Any) -> Trav
 
 
 def run_traveling(scene: Any = None, mode: str = "paper", out_dir: str | Path | None = "out_traveling",
-                  g0=None, progress: bool | None = None, **options: Any) -> TravelingResult:
+                  g0=None, progress: bool | None = None, quick: bool = False, **options: Any) -> TravelingResult:
     """Compute the traveling domain and write its outputs.
 
     Parameters
@@ -71,6 +71,9 @@ def run_traveling(scene: Any = None, mode: str = "paper", out_dir: str | Path | 
         Initial ``g(phi)``; default ``1 + phi/pi`` (the paper's).
     progress : bool, optional
         Show a progress bar (default: when stderr is a terminal).
+    quick : bool
+        A coarse, fast version (``m = 40``, ``n = 300``; for tests and quick studies);
+        explicit ``options`` still win.
     **options
         Any :class:`TravelingSettings` field (``mesh_size``, ``n``, ``iterations``, ...).
 
@@ -84,6 +87,8 @@ def run_traveling(scene: Any = None, mode: str = "paper", out_dir: str | Path | 
     from ..model import ModelParams
 
     params = scene.params if scene is not None else ModelParams()
+    if quick:
+        options = {"m": 40, "n": 300, "mesh_size": None, **options}
     st = settings_from_scene(scene, mode, **options)
     from tqdm import tqdm
 
