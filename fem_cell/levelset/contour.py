@@ -95,7 +95,8 @@ def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") ->
         offset = 1.0
     tol = 1e-12 * grid.h
     polys, areas = [], []
-    for c in measure.find_contours(field, 0.0):
+    # positive_orientation="low": psi < 0 on the left in (i, j), and (i, j) -> (x, y) keeps orientation
+    for c in measure.find_contours(field, 0.0, positive_orientation="low"):
         p = np.empty_like(c)
         p[:, 0] = grid.x0 + (c[:, 0] - offset) * grid.h
         p[:, 1] = grid.y0 + (c[:, 1] - offset) * grid.h
@@ -107,13 +108,6 @@ def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") ->
         if len(p) < 3:
             continue
         a = polygon_signed_area(p)
-        # psi < 0 on the left: test one point just left of the longest edge
-        k = int(np.argmax(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)))
-        e = p[(k + 1) % len(p)] - p[k]
-        left = 0.5 * (p[k] + p[(k + 1) % len(p)]) + 1e-3 * grid.h * np.array([-e[1], e[0]]) / np.hypot(*e)
-        if _bilinear(psi, grid, left) > 0.0:
-            p = p[::-1].copy()
-            a = -a
         polys.append(np.ascontiguousarray(p))
         areas.append(a)
     order = np.argsort(-np.abs(np.asarray(areas)), kind="stable")
@@ -121,15 +115,6 @@ def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") ->
     areas = np.asarray(areas, dtype=float)[order] if areas else np.zeros(0)
     n_holes = int(np.sum(areas < 0))
     return ContourSet(polys, areas, len(polys) - n_holes, n_holes, touches)
-
-
-def _bilinear(psi, grid, pt):
-    fi, fj = grid.index(pt)
-    i = int(np.clip(np.floor(fi), 0, grid.nx - 2))
-    j = int(np.clip(np.floor(fj), 0, grid.ny - 2))
-    s, t = fi - i, fj - j
-    return ((1 - s) * (1 - t) * psi[i, j] + s * (1 - t) * psi[i + 1, j]
-            + (1 - s) * t * psi[i, j + 1] + s * t * psi[i + 1, j + 1])
 
 
 def zero_contours(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") -> list[NDArray[np.float64]]:

@@ -21,6 +21,7 @@ from .grid import Grid
 __all__ = ["recenter", "shift_array"]
 
 _FILLS = ("linear", "edge")
+_RECENTER_FILLS = _FILLS + ("distance",)
 
 
 def shift_array(a: NDArray[np.float64], di: int, dj: int, fill: "str | float" = "linear") -> NDArray[np.float64]:
@@ -65,7 +66,7 @@ def recenter(
     *args,
     centroid: Sequence[float] | None = None,
     threshold: float = 1.0,
-    fill: "str | float | Sequence" = "linear",
+    fill: "str | float | Sequence | None" = None,
 ) -> tuple[Grid, tuple[NDArray[np.float64], ...], tuple[int, int]]:
     """Shift the grid by whole cells so that ``centroid`` is (nearly) at its centre.
 
@@ -76,14 +77,17 @@ def recenter(
     ----------
     grid : Grid
     *args : (nx, ny) arrays, then the centroid ``(xc, yc)``
-        Fields on the grid to move with it.
+        Fields on the grid to move with it; the first is taken to be psi.
     centroid : (float, float), optional
         Keyword alternative to the last positional argument.
     threshold : float
         Shift only along an axis where the centroid is at least this many
         cells from the grid centre.
-    fill : "linear", "edge", a number, or one of these per array
-        How new nodes are filled (:func:`shift_array`); "linear" suits psi.
+    fill : "distance", "linear", "edge", a number, or one of these per array
+        How the nodes entering the window are filled: ``"distance"`` is the
+        signed distance to the zero contour of that array (for psi);
+        :func:`shift_array` for the others. Default: ``"distance"`` for the
+        first array, ``"edge"`` for the rest.
 
     Returns
     -------
@@ -100,9 +104,17 @@ def recenter(
         raise ValueError(f"centroid must be a finite (xc, yc), got {centroid!r}")
     for k, a in enumerate(arrays):
         grid.check(a, f"array {k}")
-    fills = list(fill) if isinstance(fill, (list, tuple)) else [fill] * len(arrays)
+    if fill is None:
+        fills = ["distance"] + ["edge"] * (len(arrays) - 1)
+    elif isinstance(fill, (list, tuple)):
+        fills = list(fill)
+    else:
+        fills = [fill] * len(arrays)
     if len(fills) != len(arrays):
         raise ValueError(f"fill has {len(fills)} entries for {len(arrays)} arrays")
+    for f in fills:
+        if isinstance(f, str) and f not in _RECENTER_FILLS:
+            raise ValueError(f"fill must be one of {_RECENTER_FILLS} or a number, got {f!r}")
     cx, cy = grid.center
     shift = []
     for off in ((centroid[0] - cx) / grid.h, (centroid[1] - cy) / grid.h):
@@ -110,5 +122,23 @@ def recenter(
     di, dj = shift
     if di == 0 and dj == 0:
         return grid, tuple(arrays), (0, 0)
-    moved = tuple(shift_array(a, di, dj, f) for a, f in zip(arrays, fills))
-    return grid.shifted(di, dj), moved, (di, dj)
+    new_grid = grid.shifted(di, dj)
+    moved = tuple(_shift_distance(a, grid, new_grid, di, dj) if f == "distance" else shift_array(a, di, dj, f)
+                  for a, f in zip(arrays, fills))
+    return new_grid, moved, (di, dj)
+
+
+def _shift_distance(psi, grid: Grid, new_grid: Grid, di: int, dj: int) -> NDArray[np.float64]:
+    """Shift psi; the entering nodes get the signed distance to its zero contour."""
+    from .contour import zero_contours
+    from .distance import polygon_signed_distance
+
+    out = shift_array(psi, di, dj, "linear")
+    i = np.arange(grid.nx) + di
+    j = np.arange(grid.ny) + dj
+    new = ((i < 0) | (i >= grid.nx))[:, None] | ((j < 0) | (j >= grid.ny))[None, :]
+    polys = zero_contours(psi, grid)
+    if polys:
+        X, Y = new_grid.mesh()
+        out[new] = polygon_signed_distance(np.column_stack([X[new], Y[new]]), polys)
+    return out

@@ -1,0 +1,88 @@
+"""Zero contours: closed CCW polygons, sub-cell accurate (second order), components, holes, the grid edge."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import fem_cell  # noqa: F401
+from fem_cell.levelset import Grid, contour_set, signed_distance, zero_contours
+from fem_cell.levelset.contour import polygon_signed_area
+from fem_cell.levelset.exact import circle_distance, ellipse_distance
+from fem_cell.shapes import shape_polygon
+
+HS = [0.1, 0.05, 0.025, 0.0125]
+CENTER = (0.0137, -0.0071)
+
+
+def observed_rate(hs, errs) -> float:
+    return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+
+
+def test_circle_contour_closed_ccw_and_second_order():
+    errs = []
+    for h in HS:
+        g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h)
+        X, Y = g.mesh()
+        cs = contour_set(ellipse_distance(X, Y, CENTER, 0.4, 0.7), g)
+        assert cs.n_components == 1 and cs.n_holes == 0 and not cs.touches_edge
+        (p,) = cs.polygons
+        assert polygon_signed_area(p) > 0, "outer boundary must be counter-clockwise"
+        assert not np.allclose(p[0], p[-1]), "the first vertex must not be repeated"
+        assert np.all(np.linalg.norm(np.diff(p, axis=0), axis=1) > 0), "duplicate consecutive vertices"
+        errs.append(float(np.max(np.abs(ellipse_distance(p[:, 0], p[:, 1], CENTER, 0.4, 0.7)))))
+    rate = observed_rate(HS, errs)
+    # linear interpolation along grid edges: error h^2 |psi''| / 8 (measured 1.9-2.0)
+    assert rate >= 2.0 - 0.2, f"contour vertex error: observed rate {rate:.2f}; errors {errs}"
+    assert errs[-1] < 1e-4, f"finest contour error {errs[-1]:.2e}"
+
+
+def test_contour_through_nodes_has_no_duplicates():
+    """A square whose sides lie on grid lines: psi = 0 exactly at nodes."""
+    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.1)
+    X, Y = g.mesh()
+    psi = np.maximum(np.abs(X), np.abs(Y)) - 0.5
+    (p,) = zero_contours(psi, g)
+    assert np.all(np.linalg.norm(np.diff(np.vstack([p, p[:1]]), axis=0), axis=1) > 1e-9)
+    assert polygon_signed_area(p) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_two_components_and_a_hole():
+    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.025)
+    X, Y = g.mesh()
+    two = np.minimum(circle_distance(X, Y, (-0.5, 0.0), 0.3), circle_distance(X, Y, (0.45, 0.05), 0.2))
+    cs = contour_set(two, g)
+    assert (cs.n_components, cs.n_holes) == (2, 0)
+    assert cs.areas[0] == pytest.approx(math.pi * 0.09, rel=2e-3)  # largest first
+    assert cs.areas[1] == pytest.approx(math.pi * 0.04, rel=5e-3)  # measured 3.3e-3 at R/h = 8
+    outer = shape_polygon("circle", CENTER, 4000, radius=0.6)
+    hole = shape_polygon("circle", CENTER, 4000, radius=0.25)[::-1]
+    cs = contour_set(signed_distance(g, [outer, hole]), g)
+    assert (cs.n_components, cs.n_holes) == (1, 1)
+    assert cs.areas[1] < 0 and polygon_signed_area(cs.polygons[1]) < 0, "a hole is clockwise"
+    assert cs.areas.sum() == pytest.approx(math.pi * (0.36 - 0.0625), rel=2e-3)
+
+
+def test_touching_the_edge():
+    g = Grid.from_extent((0.0, 1.0, 0.0, 1.0), 0.05)
+    X, Y = g.mesh()
+    psi = circle_distance(X, Y, (0.0, 0.5), 0.3)  # cut by the left edge
+    with pytest.raises(ValueError, match="grid edge"):
+        zero_contours(psi, g, edge="raise")
+    cs = contour_set(psi, g)
+    assert cs.touches_edge and cs.n_components == 1
+    p = cs.polygons[0]
+    assert p[:, 0].min() == 0.0  # closed along the edge, clipped onto it
+    assert cs.areas[0] == pytest.approx(0.5 * math.pi * 0.09, rel=1e-2)
+    with pytest.raises(ValueError, match="edge"):
+        contour_set(psi, g, edge="ignore")
+    with pytest.raises(ValueError, match="shape"):
+        contour_set(psi[:-1], g)
+
+
+def test_empty():
+    g = Grid.from_extent((0.0, 1.0, 0.0, 1.0), 0.1)
+    cs = contour_set(np.ones(g.shape), g)
+    assert cs.polygons == [] and cs.n_components == 0 and not cs.touches_edge
