@@ -13,7 +13,7 @@ setup:
 	@bash .ci/setup.sh
 
 # The default method of `make demo` (FE; DEMO_METHOD=fd runs the paper's FD reference).
-DEMO_METHOD ?= fd
+DEMO_METHOD ?= fe
 
 demo: setup
 	$(BIN)/fem-cell run demos/scenes/circle.toml --method $(DEMO_METHOD) --out out_demo

@@ -71,8 +71,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from .timeloop import run
 
-    extra = [f"method.name={args.method}"] if args.method else []
-    scene = _scene(args, extra)
+    scene = _scene(args)
+    if args.method:
+        scene = scene.with_changes(**{"method.name": args.method})
     out = Path(args.out or args.resume or scene["output.dir"])
     ck = out / "checkpoint.npz"
     if args.resume and not ck.is_file():
