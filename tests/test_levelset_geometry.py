@@ -130,6 +130,25 @@ def test_signed_distance_ellipse_and_hole():
     assert np.all(psi[r < 0.19] > 0) and np.all(psi[(r > 0.21) & (exact < -0.01)] < 0)
 
 
+def test_signed_distance_pruning_is_exact():
+    """The bounding-box pruning gives the brute-force answer on a non-convex star with long and short edges."""
+    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.04)
+    u = np.linspace(0, 2 * np.pi, 157, endpoint=False)
+    r = 0.55 + 0.25 * np.cos(5 * u) + 0.05 * np.sin(17 * u)
+    star = np.column_stack([r * np.cos(u), r * np.sin(u)])
+    star = np.vstack([star[:60], star[60:61] * 0.2, star[100:]])  # a long chord through the middle
+    P = g.points()
+    a, b = star, np.roll(star, -1, axis=0)
+    e = b - a
+    t = np.clip(np.einsum("pkd,kd->pk", P[:, None, :] - a[None], e) / np.einsum("kd,kd->k", e, e), 0, 1)
+    dist = np.min(np.linalg.norm(P[:, None, :] - (a[None] + t[..., None] * e[None]), axis=2), axis=1)
+    from matplotlib.path import Path
+
+    inside = Path(star).contains_points(P)
+    brute = np.where(inside, -dist, dist).reshape(g.shape)
+    assert np.max(np.abs(signed_distance(g, star) - brute)) < 1e-13
+
+
 def test_signed_distance_bad_input():
     g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.1)
     with pytest.raises(ValueError, match="polygon 0"):

@@ -36,40 +36,49 @@ def _M(a, b):  # (3.2): the argument of smaller modulus
 
 
 @njit(cache=True)
+def _face_x(psi, u1, i, j, nx):  # pragma: no cover - compiled
+    """psi at the x-face i+1/2 (i from -1), upwinded by the face velocity, constant-extrapolation ghosts."""
+    a = max(i - 1, 0)
+    b = min(max(i, 0), nx - 1)
+    c = min(i + 1, nx - 1)
+    d = min(i + 2, nx - 1)
+    if 0.5 * (u1[c, j] + u1[b, j]) >= 0.0:
+        return psi[b, j] + 0.5 * _M(psi[c, j] - psi[b, j], psi[b, j] - psi[a, j])
+    return psi[c, j] - 0.5 * _M(psi[d, j] - psi[c, j], psi[c, j] - psi[b, j])
+
+
+@njit(cache=True)
 def _eno2_rhs(psi, u1, u2, h, out):  # pragma: no cover - compiled
+    """L psi of (3.2)-(3.3); each face value is computed once (x faces kept per row, y faces per node)."""
     nx, ny = psi.shape
+    ih = 1.0 / h
+    fm = np.empty(ny)  # x-face i-1/2 of the current row
+    for j in range(ny):
+        fm[j] = _face_x(psi, u1, -1, j, nx)
     for i in range(nx):
         im = max(i - 1, 0)
         ip = min(i + 1, nx - 1)
-        im2 = max(i - 2, 0)
         ip2 = min(i + 2, nx - 1)
+        # y-face -1/2 next to the ghost node: psi_{-1} = psi_0, so both upwind choices give psi_0
+        gm = psi[i, 0]
         for j in range(ny):
+            p = psi[i, j]
+            if 0.5 * (u1[ip, j] + u1[i, j]) >= 0.0:
+                fp = p + 0.5 * _M(psi[ip, j] - p, p - psi[im, j])
+            else:
+                q = psi[ip, j]
+                fp = q - 0.5 * _M(psi[ip2, j] - q, q - p)
             jm = max(j - 1, 0)
             jp = min(j + 1, ny - 1)
-            jm2 = max(j - 2, 0)
             jp2 = min(j + 2, ny - 1)
-            p = psi[i, j]
-            # x faces i+1/2 and i-1/2
-            mi = _M(psi[ip, j] - p, p - psi[im, j])
-            if 0.5 * (u1[ip, j] + u1[i, j]) >= 0.0:
-                fp = p + 0.5 * mi
-            else:
-                fp = psi[ip, j] - 0.5 * _M(psi[ip2, j] - psi[ip, j], psi[ip, j] - p)
-            if 0.5 * (u1[i, j] + u1[im, j]) >= 0.0:
-                fm = psi[im, j] + 0.5 * _M(p - psi[im, j], psi[im, j] - psi[im2, j])
-            else:
-                fm = p - 0.5 * mi
-            # y faces j+1/2 and j-1/2
-            mj = _M(psi[i, jp] - p, p - psi[i, jm])
             if 0.5 * (u2[i, jp] + u2[i, j]) >= 0.0:
-                gp = p + 0.5 * mj
+                gp = p + 0.5 * _M(psi[i, jp] - p, p - psi[i, jm])
             else:
-                gp = psi[i, jp] - 0.5 * _M(psi[i, jp2] - psi[i, jp], psi[i, jp] - p)
-            if 0.5 * (u2[i, j] + u2[i, jm]) >= 0.0:
-                gm = psi[i, jm] + 0.5 * _M(p - psi[i, jm], psi[i, jm] - psi[i, jm2])
-            else:
-                gm = p - 0.5 * mj
-            out[i, j] = -(u1[i, j] * (fp - fm) + u2[i, j] * (gp - gm)) / h
+                q = psi[i, jp]
+                gp = q - 0.5 * _M(psi[i, jp2] - q, q - p)
+            out[i, j] = -(u1[i, j] * (fp - fm[j]) + u2[i, j] * (gp - gm)) * ih
+            fm[j] = fp
+            gm = gp
 
 
 @njit(cache=True)
