@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -45,15 +46,12 @@ from ..levelset.reinit import reinitialize
 from ..model import normal_speed
 from ..scene import Scene
 from .geometry_pass import paper_geometry
-from .ftcs import ftcs_step, ghost_code, stable_dt_limit
-from .gradb import OUTSIDE, grad_b_forward
+from .ftcs import ftcs_step, stable_dt_limit
+from .gradb import grad_b_forward
 
-__all__ = ["FDStepper", "FDOptions", "PERIMETERS"]
+__all__ = ["FDStepper", "FDOptions", "load_stepper"]
 
 log = logging.getLogger(__name__)
-
-#: Perimeter used for s0 = P/2 in V_n: the paper's divergence-theorem integral, or the zero contour's length.
-PERIMETERS = ("paper", "contour")
 
 #: ``method.fd.reinit_subcell`` -> the ``subcell`` argument of :func:`fem_cell.levelset.reinit.reinitialize`.
 _SUBCELL = {"second-order": True, "rs": "rs", "none": False}
@@ -62,34 +60,28 @@ _SUBCELL = {"second-order": True, "rs": "rs", "none": False}
 DT_FACTOR = 5.0
 
 
+@dataclass(frozen=True)
 class FDOptions:
-    """The ``[method.fd]`` settings, validated (see :data:`fem_cell.scene.SCHEMA`)."""
+    """The ``[method.fd]`` settings; keys, defaults and bounds are those of :data:`fem_cell.scene.SCHEMA`."""
 
-    __slots__ = ("reinit_every", "reinit_band", "reinit_subcell", "reinit_preserve_area", "velocity_lag", "ghost", "theta_min",
-                 "gradb_outside", "extension_band", "perimeter", "kappa_clip", "blowup_tol")
+    reinit_every: int
+    reinit_band: float
+    reinit_subcell: str
+    reinit_preserve_area: bool
+    velocity_lag: int
+    ghost: str
+    theta_min: float
+    gradb_outside: str
+    extension_band: float
+    perimeter: str
+    kappa_clip: bool
+    blowup_tol: float
 
-    def __init__(self, values: dict):
-        defaults = dict(reinit_every=100, reinit_band=50.0, reinit_subcell="second-order", reinit_preserve_area=True,
-                        velocity_lag=100, ghost="snap",
-                        theta_min=0.25, gradb_outside="extend", extension_band=6.0, perimeter="paper",
-                        kappa_clip=True, blowup_tol=1e-3)
-        unknown = set(values) - set(defaults)
-        if unknown:
-            raise ValueError(f"unknown method.fd option(s) {sorted(unknown)}; allowed: {sorted(defaults)}")
-        for k, v in defaults.items():
-            setattr(self, k, values.get(k, v) if values.get(k, v) is not None else v)
-        ghost_code(self.ghost)
-        if self.gradb_outside not in OUTSIDE:
-            raise ValueError(f"method.fd.gradb_outside must be one of {list(OUTSIDE)}, got {self.gradb_outside!r}")
-        if self.perimeter not in PERIMETERS:
-            raise ValueError(f"method.fd.perimeter must be one of {list(PERIMETERS)}, got {self.perimeter!r}")
-        if self.reinit_subcell not in _SUBCELL:
-            raise ValueError(f"method.fd.reinit_subcell must be one of {list(_SUBCELL)}, got {self.reinit_subcell!r}")
-        if not 0.0 < self.theta_min <= 1.0:
-            raise ValueError(f"method.fd.theta_min must be in (0, 1], got {self.theta_min!r}")
-
-    def as_dict(self) -> dict:
-        return {k: getattr(self, k) for k in self.__slots__}
+    @classmethod
+    def from_scene(cls, scene: Scene) -> "FDOptions":
+        """The options of a validated scene (the scene has checked types, choices and bounds)."""
+        values = scene.values["method.fd"]
+        return cls(**{f.name: values[f.name] for f in fields(cls)})
 
 
 class FDStepper:
@@ -114,11 +106,7 @@ class FDStepper:
         if scene["grid.follow"]:
             raise SceneError(f"{scene.source}: grid.follow = true: not supported by the fd method "
                              "(the paper's grid is fixed); enlarge grid.extent instead")
-        fd = {k: v for k, v in scene.values.get("method.fd", {}).items()}
-        try:
-            self.opts = FDOptions(fd)
-        except ValueError as exc:
-            raise SceneError(f"{scene.source}: {exc}") from None
+        self.opts = FDOptions.from_scene(scene)
         self.scene = scene
         self.params = scene.params
         self.grid = Grid.from_extent(scene.extent, scene.h)
