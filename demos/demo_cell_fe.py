@@ -1,0 +1,58 @@
+# # A crawling cell by finite elements, with ParaView output
+#
+# This demo shows how to run fem_cell's finite-element moving-boundary solver
+# on one cell and inspect the result in ParaView. Each time step:
+#
+# 1. the zero contour of the level set psi (background grid) is meshed by
+#    gmsh (triangles of the scene's mesh size);
+# 2. b is carried over from the previous mesh and advanced by one implicit
+#    step of
+#
+#        b_t = Laplacian(b^2/2) - gamma b   in Omega,   b = b0 on dOmega,
+#
+#    solved by Newton's method in DOLFINx;
+# 3. the boundary flux |grad b| (variationally consistent), the curvature
+#    kappa and the normal angle phi give the normal speed
+#
+#        V_n = (beta/s0^2 - Vd/2) + (beta/s0^2 + Vd/2) cos(phi) - C2 kappa - |grad b|;
+#
+# 4. V_n is extended off the boundary and psi is advanced by ENO2.
+#
+# Outputs (under ``out_cell_fe/``): ``diagnostics.csv``, ``summary.json``,
+# ``boundary.pvd`` (the boundary over time), ``fields/`` (b on the moving
+# mesh and psi on the grid, as ParaView time series), ``run.png``. In
+# ParaView open the ``.pvd``/``.xdmf`` files and press play.
+#
+# Run time: about a minute at the paper's end time t = 0.556; a few seconds
+# with ``CI=1``.
+
+# +
+import os
+from pathlib import Path
+
+import fem_cell  # noqa: F401  (threads, caches, logging first)
+from fem_cell.fe import make_stepper
+from fem_cell.scene import load_scene
+from fem_cell.timeloop import run
+
+# ## Parameters
+SCENE = Path(__file__).parent / "scenes" / "circle.toml"  # the paper's circle, radius 0.5 at the origin
+MESH_SIZE = 0.05  # target triangle size of the cell mesh
+DEGREE = 1  # Lagrange degree of b
+T = 0.02 if os.environ.get("CI") else 0.5555555555555556  # the paper's end time (50000 FD steps)
+OUT = Path("out_cell_fe")
+# -
+
+scene = load_scene(SCENE, [f"method.fe.mesh_size={MESH_SIZE}", f"method.fe.degree={DEGREE}", f"time.T={T}",
+                           "method.name=fe"])
+stepper = make_stepper(scene)
+summary = run(scene, stepper, OUT)
+
+# ## What we got
+# The paper reports the area, perimeter and velocity after 50000 FD steps
+# (t = 0.556); the same quantities from the FE run:
+
+print(f"t = {summary['t']:.4f}: area {summary['area']:.5f}, perimeter {summary['perimeter']:.5f}, "
+      f"vx {summary['vx']:.5f}, vy {summary['vy']:.2e} in {summary['steps']} steps, {summary['wall_time_s']:.1f} s")
+print("time per stage (s):", {k: round(v, 3) for k, v in summary["stage_times_s"].items()})
+print(f"open {OUT}/boundary.pvd and {OUT}/fields/ in ParaView; plot: {summary['png']}")
