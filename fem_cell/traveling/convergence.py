@@ -4,6 +4,8 @@ Run::
 
     .venv/bin/python -m fem_cell.traveling.convergence [--mode paper|fixed-point|both] [--degree 1|2]
                                                        [--sizes 0.04 0.02 0.01 0.005] [--n 2000]
+    .venv/bin/python -m fem_cell.traveling.convergence --settings-runs   # the results tables (~7 min)
+    .venv/bin/python -m fem_cell.traveling.convergence --modes-runs      # fixed point vs cosine modes
 
 Prints a markdown table per mode: h, cells, s0, k, area, iterations, and the
 successive differences ``d_i = |q(h_i) - q(h_{i+1})|`` with the observed
@@ -69,14 +71,59 @@ def table(rows: list[dict], title: str) -> str:
     return "\n".join(out)
 
 
+def settings_runs(adjusts: tuple[float, ...] = (1.0, 3.25, 7.75, 10.0)) -> str:
+    """The results tables of docs/traveling.md: the paper's settings (n = 2000, m = 210) in both modes,
+    with the meshers and elements, and paper mode against ``adjust``."""
+    lines = ["| run | h | cells | s0 | k | area | its | final residual | wall s |", "|" + "---|" * 9]
+
+    def run(label: str, **kw) -> None:
+        t = time.perf_counter()
+        r = iterate(ModelParams(), TravelingSettings(**kw))
+        lines.append(f"| {label} | {r.mesh_size:.5f} | {r.field.cell_mesh.num_cells} | {r.s0:.8f} | {r.k:.8f} | "
+                     f"{r.area:.8f} | {len(r.history)} | {r.history[-1]['residual']:.1e} | "
+                     f"{time.perf_counter() - t:.0f} |")
+        print(lines[-1], flush=True)
+
+    run("paper, P1, mapped", mode="paper")
+    run("paper, P1, gmsh remesh", mode="paper", mesher="gmsh")
+    run("paper, P2 curved, mapped", mode="paper", degree=2, curved=True)
+    run("fixed-point, P1, mapped", mode="fixed-point")
+    run("fixed-point, P2 curved, mapped", mode="fixed-point", degree=2, curved=True, tol=1e-10)
+    run("fixed-point, P1, gmsh remesh (max 30 it)", mode="fixed-point", mesher="gmsh", iterations=30)
+    for adj in adjusts:
+        run(f"paper, P1, mapped, adjust = {adj}", mode="paper", adjust=adj)
+    return "\n".join(lines)
+
+
+def modes_runs(modes: tuple[int, ...] = (2, 4, 6, 8, 12, 16), h: float = 0.01) -> str:
+    """Fixed point (P2 curved) against the number of cosine modes of the fit."""
+    lines = ["| modes | s0 | k | area | its | last coefficient |", "|" + "---|" * 6]
+    for m in modes:
+        r = iterate(ModelParams(), TravelingSettings(mode="fixed-point", mesh_size=h, degree=2, curved=True,
+                                                     modes=m, tol=1e-10))
+        lines.append(f"| {m} | {r.s0:.10f} | {r.k:.10f} | {r.area:.10f} | {len(r.history)} | "
+                     f"{abs(r.g_next.a[-1]):.2e} |")
+        print(lines[-1], flush=True)
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--settings-runs", action="store_true",
+                   help="instead: the paper's settings in both modes, meshers, elements and adjust values")
+    p.add_argument("--modes-runs", action="store_true", help="instead: the fixed point against the fit's modes")
     p.add_argument("--mode", choices=["paper", "fixed-point", "both"], default="both")
     p.add_argument("--degree", type=int, choices=[1, 2], default=1)
     p.add_argument("--sizes", type=float, nargs="+", default=[0.04, 0.02, 0.01, 0.005])
     p.add_argument("--n", type=int, default=2000)
     p.add_argument("--mesher", choices=["mapped", "gmsh"], default="mapped")
     a = p.parse_args(argv)
+    if a.settings_runs:
+        settings_runs()
+        return
+    if a.modes_runs:
+        modes_runs()
+        return
     modes = ["paper", "fixed-point"] if a.mode == "both" else [a.mode]
     for mode in modes:
         rows = study(mode, a.sizes, a.degree, a.n, a.mesher)
@@ -85,7 +132,5 @@ def main(argv: list[str] | None = None) -> None:
         print()
 
 
-if __name__ == "__main__":
-    import fem_cell  # noqa: F401  (runtime settings first)
-
+if __name__ == "__main__":  # run as ``python -m``: the package (and its runtime settings) is imported first
     main()
