@@ -26,7 +26,8 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
+from dataclasses import field as dc_field
 from typing import Any, Callable
 
 import numpy as np
@@ -169,7 +170,7 @@ class TravelingResult:
     settings: TravelingSettings
     params: ModelParams
     mesh_size: float
-    solver: Any = field(default=None, repr=False)
+    solver: Any = dc_field(default=None, repr=False)
 
     @property
     def s0(self) -> float:
