@@ -6,14 +6,14 @@ Run::
 
 The paper's circle (R = 0.5) on its 6 x 3 grid, h = 1/30 and 1/60. Each
 kernel is called once untimed (numba compiles or loads its cache), then
-``repeat`` times (fewer for the slow ones); the median of 5 blocks is shown.
+``repeat`` times (fewer for the slow ones) in 5 blocks; the fastest block is
+shown (other processes share the 2 cores).
 Target of issue 3: an advection step at 180 x 90 well under 1 ms.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import numpy as np
@@ -46,7 +46,7 @@ def timeit(fn, repeat: int) -> float:
         for _ in range(max(1, repeat // 5)):
             fn()
         blocks.append((time.perf_counter() - t0) / max(1, repeat // 5))
-    return statistics.median(blocks) * 1e3
+    return min(blocks) * 1e3  # the least disturbed block: the machine is shared
 
 
 def bench(h: float, repeat: int) -> dict[str, float]:
