@@ -66,10 +66,10 @@ STAGES = ("contour", "mesh", "transfer", "newton", "flux", "extension", "eno", "
 #: Largest number of dt halvings in one step (Newton failure or CFL excess).
 MAX_HALVINGS = 6
 #: Reinitialisation band (grid cells).
-REINIT_BAND = 10.0
+REINIT_BAND = 20.0
 #: V is extended to the nodes within this many cells of the interface (0 beyond). The interface moves
 #: at most cfl cells per step and psi is reinitialised every J steps, so the band edge never comes near it.
-EXTENSION_BAND = 12.0
+EXTENSION_BAND = 30.0
 
 
 def boundary_geometry(psi: NDArray[np.float64], grid: Grid, points: NDArray[np.float64]

@@ -1,0 +1,197 @@
+"""The FE moving-boundary stepper: boundary fields, the flux-free circle ODE, balances, failures, outputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from fem_cell.errors import SolverFailure
+from fem_cell.fe import make_stepper
+from fem_cell.fe.stepper import boundary_geometry
+from fem_cell.fe.verify import observed_rate
+from fem_cell.levelset.distance import signed_distance
+from fem_cell.levelset.grid import Grid
+from fem_cell.model import protrusion_coefficients
+from fem_cell.scene import scene_from_dict
+
+
+def _scene(h=1 / 30, T=0.05, terms=("protrusion", "curvature", "flux"), fe=None, extent=(-1.0, 2.0, -1.0, 1.0),
+           radius=0.5):
+    return scene_from_dict({
+        "model": {"terms": list(terms)}, "shape": {"kind": "circle", "radius": radius},
+        "grid": {"extent": list(extent), "h": h}, "time": {"T": T},
+        "method": {"name": "fe", "fe": dict(fe or {})}, "output": {"fields": True, "plots": False}})
+
+
+def _run(st, T):
+    dt = st.suggested_dt()
+    while st.t < T - 1e-12:
+        st.advance(min(dt, T - st.t))
+    return st
+
+
+def test_boundary_geometry_second_order():
+    """phi and kappa from psi at points on a circle: bilinear interpolation of second-order grid fields."""
+    hs = [1 / 20, 1 / 40, 1 / 80, 1 / 160]
+    R = 0.5
+    th = np.linspace(0, 2 * np.pi, 97, endpoint=False) + 0.1
+    pts = R * np.column_stack([np.cos(th), np.sin(th)])
+    e_phi, e_kap = [], []
+    for h in hs:
+        g = Grid.from_extent((-1, 1, -1, 1), h)
+        X, Y = g.mesh()
+        psi = np.hypot(X, Y) - R
+        phi, kap = boundary_geometry(psi, g, pts)
+        e_phi.append(np.abs(np.angle(np.exp(1j * (phi - th)))).max())
+        e_kap.append(np.abs(kap - 1 / R).max())
+    for name, errs, bound in (("phi", e_phi, 4e-5), ("kappa", e_kap, 2e-3)):
+        rate = observed_rate(hs, errs)
+        assert rate >= 2 - 0.2, f"{name}: observed rate {rate:.2f}, errors {errs}"
+        assert errs[-1] < bound, errs
+
+
+def _ode_circle(params, T, R0=0.5):
+    def rhs(t, y):
+        A, B = protrusion_coefficients(params, 2 * math.pi * y[0])
+        return [A - params.C2 / y[0], B]
+
+    sol = solve_ivp(rhs, (0, T), [R0, 0.0], rtol=1e-12, atol=1e-12)
+    return sol.y[0, -1], sol.y[1, -1]
+
+
+def test_flux_free_circle_follows_the_ode():
+    """terms without "flux": the circle stays a circle with R' = A - C2/R, xc' = B (b not solved).
+
+    First order (semi-implicit curvature, dt = cfl h / max|V|); measured rates 0.82 (R) and 1.12 (xc)
+    over these levels, per-level rates rising toward 1 (docs/fe_solver.md)."""
+    T = 0.2
+    hs = [1 / 18, 1 / 27, 1 / 40, 1 / 60]
+    eR, ex = [], []
+    for h in hs:
+        st = _run(make_stepper(_scene(h, T, terms=("protrusion", "curvature"))), T)
+        assert st.solver is None
+        d = st.diagnostics()
+        R, xc = _ode_circle(st.params, T)
+        eR.append(abs(math.sqrt(d["area"] / math.pi) - R))
+        ex.append(abs(d["xc"] - xc))
+        assert abs(d["yc"]) < 1e-4  # symmetric in y up to where the resampling starts
+    for name, errs, bound in (("R", eR, 1.2e-3), ("xc", ex, 4e-3)):
+        rate = observed_rate(hs, errs)
+        assert rate >= 1 - 0.2, f"{name}: observed rate {rate:.2f}, errors {errs}"
+        assert errs[-1] < bound, f"{name}: {errs}"
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    st = make_stepper(_scene(1 / 30, 0.03))
+    rows = [st.diagnostics()]
+    dt = st.suggested_dt()
+    while st.t < 0.03 - 1e-12:
+        st.advance(min(dt, 0.03 - st.t))
+        rows.append(st.diagnostics())
+    return st, rows
+
+
+def test_full_pipeline_balances(short_run):
+    st, rows = short_run
+    last = rows[-1]
+    assert last["newton_its"] <= 4
+    assert 700 < last["cells"] < 900
+    # Backward Euler on a fixed mesh keeps the mass identity exactly (consistent flux), so the
+    # residual of dM/dt is the transfer's excess mass over the step: mass_balance * dt = transfer_excess.
+    for r in rows[2:]:
+        assert abs(r["mass_balance"] * r["dt"] - r["transfer_excess"]) < 1e-8 * r["mass"], r
+        assert abs(r["transfer_excess"]) < 1e-5 * r["mass"]  # measured 7e-6 relative (h = 1/30, mesh 0.05)
+    # dA/dt is about -2 (-2 pi C2 dominates); the level set and the splitting are first order
+    dA = [r["area_balance"] for r in rows[2:]]
+    assert max(abs(x) for x in dA) < 0.15
+    assert 0.3 < last["flux_integral"] < 1.0  # |grad b| ~ 0.1-0.3 on a perimeter of ~3
+    assert np.all(np.isfinite([last[k] for k in ("area", "perimeter", "xc", "yc", "mass", "maxV")]))
+
+
+def test_stage_times_cover_the_pipeline(short_run):
+    st, _ = short_run
+    times = st.stage_times()
+    for k in ("contour", "mesh", "transfer", "newton", "flux", "extension", "eno", "reinit", "output"):
+        assert k in times
+    for k in ("mesh", "transfer", "newton", "flux", "extension", "eno"):
+        assert times[k] > 0
+
+
+def test_step_is_halved_when_the_cfl_asks():
+    st = make_stepper(_scene())
+    taken = st.advance(1.0)
+    vmax = st._last["maxV"]
+    assert taken < 0.01 and taken == pytest.approx(1.0 / 2 ** round(math.log2(1.0 / taken)))
+    assert st.t == taken and st.steps == 1
+    assert vmax > 0
+
+
+def test_newton_failure_is_a_clear_solver_failure():
+    st = make_stepper(_scene(fe={"newton_max_it": 1, "newton_rtol": 1e-14}))
+    with pytest.raises(SolverFailure, match="Newton did not converge"):
+        st.advance(st.suggested_dt())
+
+
+def test_topology_change_is_reported():
+    st = make_stepper(_scene(terms=("protrusion", "curvature")))
+    X, Y = st.grid.mesh()
+    st.psi = np.minimum(np.hypot(X + 0.5, Y) - 0.3, np.hypot(X - 0.5, Y) - 0.3)
+    st._contour_cache = None
+    with pytest.raises(SolverFailure, match="split into 2 pieces"):
+        st.advance(st.suggested_dt())
+
+
+def test_leaving_the_grid_is_reported():
+    st = make_stepper(_scene(terms=("protrusion", "curvature")))
+    st.psi = signed_distance(st.grid, np.array([[1.5, -0.5], [2.5, -0.5], [2.5, 0.5], [1.5, 0.5]]))
+    st._contour_cache = None
+    with pytest.raises(SolverFailure, match="edge of the grid"):
+        st.advance(st.suggested_dt())
+
+
+def test_fields_and_state_round_trip(short_run, tmp_path):
+    import meshio
+
+    from fem_cell.fe import load_stepper
+    from fem_cell.io import iter_pvd
+
+    st, _ = short_run
+    f0 = st.write_fields(tmp_path, 0)
+    f1 = st.write_fields(tmp_path, 1)
+    assert [p.name for p in f0] == ["fe_psi_0000.vti", "fe_b_0000.vtu"] and len(f1) == 2
+    m = meshio.read(f0[1])
+    assert np.allclose(np.sort(m.point_data["b"]), np.sort(st.solver.b.x.array))
+    assert len(list(iter_pvd(tmp_path / "fe_b.pvd"))) == 2
+    ck = tmp_path / "state.npz"
+    st.save_state(ck)
+    st2 = load_stepper(st.scene, ck)
+    assert st2.t == st.t and st2.steps == st.steps
+    assert np.array_equal(st2.psi, st.psi)
+    assert np.allclose(np.sort(st2.solver.b1.x.array), np.sort(st.solver.b1.x.array))
+
+
+def test_timeloop_run_writes_fe_outputs(tmp_path):
+    import json
+
+    from fem_cell.io import read_diagnostics
+    from fem_cell.timeloop import run
+
+    sc = _scene(1 / 20, 0.02)
+    summary = run(sc, make_stepper(sc), tmp_path, progress=False)
+    assert summary["status"] == "ok"
+    d = read_diagnostics(tmp_path / "diagnostics.csv")
+    for col in ("mass", "flux_integral", "area_balance", "mass_balance", "transfer_excess", "newton_its"):
+        assert col in d
+    assert (tmp_path / "fields" / "fe_b.pvd").exists() and (tmp_path / "fields" / "fe_psi.pvd").exists()
+    assert json.loads((tmp_path / "summary.json").read_text())["method"] == "fe"
+
+
+def test_mesh_size_too_coarse_is_a_scene_error():
+    from fem_cell.errors import SceneError
+
+    with pytest.raises(SceneError, match="mesh_size"):
+        make_stepper(_scene(fe={"mesh_size": 0.5}))
