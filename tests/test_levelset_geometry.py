@@ -28,7 +28,7 @@ from fem_cell.levelset import (
     signed_distance,
 )
 from fem_cell.levelset.exact import circle_distance, ellipse_curvature_field, ellipse_distance
-from fem_cell.shapes import polygon_area, polygon_centroid, polygon_perimeter, shape_polygon
+from fem_cell.shapes import polygon_centroid, shape_polygon
 
 # An ellipse off the grid's symmetry lines, so that no error cancels by symmetry.
 CENTER = (0.0137, -0.0071)

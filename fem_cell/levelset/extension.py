@@ -19,7 +19,6 @@ directly.
 
 from __future__ import annotations
 
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray

@@ -36,7 +36,6 @@ the edge, so this only matters for far-field values.
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 import numpy as np

@@ -39,6 +39,7 @@ below 1e-9 h per call).
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -49,6 +50,8 @@ from .advect import _M, _godunov
 from .grid import Grid, spacing
 
 __all__ = ["reinitialize", "interface_displacement"]
+
+_log = logging.getLogger(__name__)
 
 
 @njit(cache=True)
@@ -192,7 +195,9 @@ def _restore_area(psi_in: NDArray[np.float64], psi: NDArray[np.float64], h: floa
         per = perimeter_delta(psi, h)
         if per <= 0.0:
             break
-        psi = psi + (area_subcell(psi, h) - target) / per
+        shift = (area_subcell(psi, h) - target) / per
+        psi = psi + shift
+        _log.debug("reinitialize: area-preserving shift %.3e (%.2e h)", shift, shift / h)
     return psi
 
 

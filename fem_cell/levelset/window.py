@@ -11,6 +11,7 @@ exactly where it is planar, as it is far from the cell.
 
 from __future__ import annotations
 
+import logging
 from typing import Sequence
 
 import numpy as np
@@ -19,6 +20,8 @@ from numpy.typing import NDArray
 from .grid import Grid
 
 __all__ = ["recenter", "shift_array"]
+
+_log = logging.getLogger(__name__)
 
 _FILLS = ("linear", "edge")
 _RECENTER_FILLS = _FILLS + ("distance",)
@@ -123,6 +126,7 @@ def recenter(
     if di == 0 and dj == 0:
         return grid, tuple(arrays), (0, 0)
     new_grid = grid.shifted(di, dj)
+    _log.debug("window shifted by (%d, %d) cells to x0 = %g, y0 = %g", di, dj, new_grid.x0, new_grid.y0)
     moved = tuple(_shift_distance(a, grid, new_grid, di, dj) if f == "distance" else shift_array(a, di, dj, f)
                   for a, f in zip(arrays, fills))
     return new_grid, moved, (di, dj)
