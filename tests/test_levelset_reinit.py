@@ -127,6 +127,20 @@ def test_band_is_respected_and_distance_kept():
     assert np.max(np.abs(again - d)[np.abs(d) < 0.3]) < 2e-3
 
 
+def test_zero_nodes_and_square():
+    """A square with its sides on grid lines: psi0 = 0 at nodes; those stay zero and the contour stays put."""
+    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.05)
+    X, Y = g.mesh()
+    d = np.maximum(np.abs(X), np.abs(Y)) - 0.5  # exact inside; outside the corners it is the max-norm
+    psi = reinitialize(3.0 * d, g, band=30, preserve_area=False)
+    assert np.all(psi[d == 0.0] == 0.0)
+    assert interface_displacement(d, psi, g) < 1e-12
+    # outside the corners it becomes the Euclidean distance to the square; the corner is a kink of the
+    # interface, where the scheme is first order (measured 0.26 h)
+    corner = (X > 0.55) & (Y > 0.55) & (X < 0.8) & (Y < 0.8)
+    assert np.max(np.abs(psi - np.hypot(X - 0.5, Y - 0.5))[corner]) < 0.35 * g.h
+
+
 def test_bad_input():
     with pytest.raises(ValueError, match="band"):
         reinitialize(np.ones((5, 5)), 0.1, band=0)
