@@ -15,8 +15,8 @@ over the step):
 
 Grid edge: constant extrapolation, i.e. ghost nodes that copy the edge node
 (``psi_{-1} = psi_0``), so no information enters from outside the grid.
-Kernels are compiled with numba; one step at 180 x 90 nodes takes about
-0.1 ms (see ``benchmarks/bench_levelset.py``).
+Kernels are compiled with numba; one Heun step at 180 x 90 cells takes
+about 0.3 ms (``benchmarks/bench_levelset.py``, ``docs/levelset.md``).
 """
 
 from __future__ import annotations

@@ -12,17 +12,23 @@ problem gives the amplification ``(1 + a|k|^2 - a k_t^2) / (1 + a|k|^2)`` in
 ``(0, 1]`` (``a = dt C2``, ``k_t`` the tangential wave number): no step limit
 from the curvature term. The time step is then bounded only by the advective
 CFL of ``V_rest`` (:func:`fem_cell.levelset.advect.cfl_dt`), instead of the
-explicit limit ``dt <= h^2 / (4 C2)``. The price is first order in time (the
-splitting error ``dt^2 C2 L psi_t``).
+explicit limit (``dt <= h^2 / (4 C2)`` as usually quoted; measured for
+``advect_normal`` with ``V = -C2 kappa``: stable at 0.8 h^2/C2, unstable at
+1.0). The price is first order in time: the splitting error is
+``dt^2 C2 L psi_t`` per step, about ``dt C2 int kappa^3`` in the radius of a
+shrinking circle (``docs/levelset.md``: 1.8e-3 at dt = 0.001, 1e-2 at
+dt = 0.016 for R from 0.5 to 0.3). The implicit solve spreads the grid edge's
+ghost error over ``sqrt(dt C2)``: keep the interface ~10 ``sqrt(dt C2)`` from
+the edge.
 
 ``kappa |grad psi|`` uses central differences,
 ``(psi_xx psi_y^2 - 2 psi_x psi_y psi_xy + psi_yy psi_x^2) / |grad psi|^2``;
-``V_rest |grad psi|`` Godunov's ENO2 upwinding (forward Euler). At the grid
+``V_rest |grad psi|`` Godunov's ENO2 upwinding. At the grid
 edge both ``L`` and the curvature term use linearly extrapolated ghost nodes,
 so that the explicit and implicit Laplacians cancel exactly for a planar psi.
 
 ``I - dt C2 L`` is factorised once (``scipy.sparse.linalg.splu``) per
-(grid, dt, C2); a step is two pairs of triangular solves (about 4 ms at 180 x 90).
+(grid, dt, C2); a step is two pairs of triangular solves (about 2.7 ms at 180 x 90).
 Because forward Euler is unstable with the ENO2 upwinding of ``V_rest``,
 :meth:`SemiImplicitCurvature.step` wraps the split increment in Heun's
 predictor-corrector by default.
