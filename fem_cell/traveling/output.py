@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import logging
 import math
 from pathlib import Path
 
@@ -15,8 +14,6 @@ from ..shapes import write_polygon_file
 from .fixedpoint import PHI_CHECK, TravelingResult
 
 __all__ = ["write_outputs", "write_history", "write_b", "plot_b", "plot_flux"]
-
-log = logging.getLogger(__name__)
 
 
 def write_history(path: Path, result: TravelingResult) -> Path:
