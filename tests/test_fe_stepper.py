@@ -6,15 +6,13 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from fem_cell.errors import SolverFailure
 from fem_cell.fe import make_stepper
 from fem_cell.fe.stepper import boundary_geometry
-from fem_cell.fe.verify import observed_rate
+from fem_cell.fe.verify import flux_free_circle_errors, observed_rate
 from fem_cell.levelset.distance import signed_distance
 from fem_cell.levelset.grid import Grid
-from fem_cell.model import protrusion_coefficients
 from fem_cell.scene import scene_from_dict
 
 
@@ -53,31 +51,14 @@ def test_boundary_geometry_second_order():
         assert errs[-1] < bound, errs
 
 
-def _ode_circle(params, T, R0=0.5):
-    def rhs(t, y):
-        A, B = protrusion_coefficients(params, 2 * math.pi * y[0])
-        return [A - params.C2 / y[0], B]
-
-    sol = solve_ivp(rhs, (0, T), [R0, 0.0], rtol=1e-12, atol=1e-12)
-    return sol.y[0, -1], sol.y[1, -1]
-
-
 def test_flux_free_circle_follows_the_ode():
     """terms without "flux": the circle stays a circle with R' = A - C2/R, xc' = B (b not solved).
 
     First order (semi-implicit curvature, dt = cfl h / max|V|); measured rates 0.82 (R) and 1.12 (xc)
     over these levels, per-level rates rising toward 1 (docs/fe_solver.md)."""
-    T = 0.2
     hs = [1 / 18, 1 / 27, 1 / 40, 1 / 60]
-    eR, ex = [], []
-    for h in hs:
-        st = _run(make_stepper(_scene(h, T, terms=("protrusion", "curvature"))), T)
-        assert st.solver is None
-        d = st.diagnostics()
-        R, xc = _ode_circle(st.params, T)
-        eR.append(abs(math.sqrt(d["area"] / math.pi) - R))
-        ex.append(abs(d["xc"] - xc))
-        assert abs(d["yc"]) < 1e-4  # symmetric in y up to where the resampling starts
+    res = [flux_free_circle_errors(h, T=0.2) for h in hs]
+    eR, ex = [r[0] for r in res], [r[1] for r in res]
     for name, errs, bound in (("R", eR, 1.2e-3), ("xc", ex, 4e-3)):
         rate = observed_rate(hs, errs)
         assert rate >= 1 - 0.2, f"{name}: observed rate {rate:.2f}, errors {errs}"

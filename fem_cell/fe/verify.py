@@ -5,6 +5,8 @@ Run ``python -m fem_cell.fe.verify`` to print the tables of ``docs/fe_solver.md`
 * :func:`steady_disk_errors`: the disk at rest against :func:`~fem_cell.fe.exact.radial_steady`;
 * :func:`moving_disk_errors`: :class:`~fem_cell.fe.exact.ShrinkingDisk` on its
   prescribed circle ``R(t)``, remeshed every step, b transferred each time.
+* :func:`flux_free_circle_errors`: the whole FE stepper with ``terms`` without
+  ``"flux"`` against the ODE ``R' = A - C2/R``, ``xc' = B``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from ..model import ModelParams
 from ..remesh import mesh_polygon
 from .exact import ShrinkingDisk, circle, radial_steady
 
-__all__ = ["Errors", "l2_error", "steady_disk_errors", "moving_disk_errors", "observed_rate", "table"]
+__all__ = ["Errors", "l2_error", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
+           "observed_rate", "table"]
 
 
 class Errors(NamedTuple):
@@ -126,6 +129,39 @@ def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, s
     return out
 
 
+def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5) -> tuple[float, float, int, float]:
+    """The FE stepper on the flux-free circle (R0 = 0.5) against the ODE.
+
+    Returns ``(|R - R_ode|, |xc - xc_ode|, steps, seconds)`` at ``T``, with
+    ``R = sqrt(area / pi)`` of the zero-contour polygon.
+    """
+    from scipy.integrate import solve_ivp
+
+    from ..model import protrusion_coefficients
+    from ..scene import scene_from_dict
+    from .stepper import FEStepper
+
+    sc = scene_from_dict({
+        "model": {"terms": ["protrusion", "curvature"]}, "shape": {"kind": "circle", "radius": 0.5},
+        "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h}, "time": {"T": T},
+        "method": {"name": "fe", "fe": {"cfl": cfl}}, "output": {"fields": False, "plots": False}})
+    start = time.perf_counter()
+    st = FEStepper(sc)
+    dt = st.suggested_dt()
+    while st.t < T - 1e-12:
+        st.advance(min(dt, T - st.t))
+    d = st.diagnostics()
+    p = sc.params
+
+    def rhs(t, y):
+        A, B = protrusion_coefficients(p, 2 * math.pi * y[0])
+        return [A - p.C2 / y[0], B]
+
+    sol = solve_ivp(rhs, (0.0, T), [0.5, 0.0], rtol=1e-12, atol=1e-12)
+    return (abs(math.sqrt(d["area"] / math.pi) - sol.y[0, -1]), abs(d["xc"] - sol.y[1, -1]), st.steps,
+            time.perf_counter() - start)
+
+
 def observed_rate(hs, errs) -> float:
     """Least-squares slope of ``log(err)`` against ``log(h)``."""
     return float(np.polyfit(np.log(np.asarray(hs)), np.log(np.asarray(errs)), 1)[0])
@@ -150,6 +186,7 @@ def table(rows: list[Errors], title: str) -> str:
 
 
 STEADY_HS = (0.1, 0.05, 0.025, 0.0125)
+FLUX_FREE_HS = (1 / 12, 1 / 18, 1 / 27, 1 / 40, 1 / 60, 1 / 90)
 #: (label, degree, geometry order)
 STEADY_CASES = (("P1, straight", 1, 1), ("P2, straight", 2, 1), ("P2, curved (order 2)", 2, 2))
 #: moving disk: (label, degree, order, scheme, hs, nsteps at the coarsest h); dt = 0.2 / nsteps
@@ -163,7 +200,20 @@ MOVING_CASES = (
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="drop the finest level")
+    ap.add_argument("--circle-only", action="store_true", help="only the flux-free circle table")
     args = ap.parse_args(argv)
+    print("**Flux-free circle through the FE stepper, T = 0.2, cfl = 0.5, vs the ODE**\n")
+    print("| h | steps | err R | rate | err xc | rate | s |\n|---|---|---|---|---|---|---|")
+    prev = None
+    for h in FLUX_FREE_HS[:-1] if args.quick else FLUX_FREE_HS:
+        eR, ex, n, sec = flux_free_circle_errors(h)
+        rR = f"{math.log(prev[1] / eR) / math.log(prev[0] / h):.2f}" if prev else ""
+        rx = f"{math.log(prev[2] / ex) / math.log(prev[0] / h):.2f}" if prev else ""
+        print(f"| 1/{round(1 / h)} | {n} | {eR:.3e} | {rR} | {ex:.3e} | {rx} | {sec:.1f} |")
+        prev = (h, eR, ex)
+    print()
+    if args.circle_only:
+        return
     for label, deg, order in STEADY_CASES:
         hs = STEADY_HS[:-1] if args.quick else STEADY_HS
         print(table([steady_disk_errors(h, deg, order) for h in hs], f"Disk at rest, R = 0.5, paper parameters, {label}"))

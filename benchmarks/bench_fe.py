@@ -1,0 +1,141 @@
+"""Benchmark of the FE moving-boundary solver.
+
+1. Wall and CPU time per step, per stage, at three mesh sizes (the circle
+   scene, h = 1/30, 30 steps after 12 warm-up steps (one reinitialisation, compiled kernels loaded)).
+2. The circle scene to t = 0.5556 with the FE solver at a few settings and
+   the FD reference at h = 1/30 (``--fd``), their final area, perimeter,
+   centroid and mean velocity over t >= 0.5, the errors against a fine FE
+   reference (h = 1/60, mesh 0.025, cfl 0.25) and the wall times.
+
+Run::
+
+    .venv/bin/python benchmarks/bench_fe.py            # stage table only (about 1 min)
+    .venv/bin/python benchmarks/bench_fe.py --circle   # plus the FE circle runs (several minutes)
+    .venv/bin/python benchmarks/bench_fe.py --circle --fd   # plus the FD reference (1-2 min more)
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import fem_cell  # noqa: F401  (runtime settings first)
+from fem_cell.scene import load_scene
+
+
+def stage_table(sizes=(0.1, 0.05, 0.025), steps=30, warm=12) -> str:
+    from fem_cell.fe import make_stepper
+
+    rows = []
+    for size in sizes:
+        sc = load_scene("demos/scenes/circle.toml", [f"method.fe.mesh_size={size}"])
+        st = make_stepper(sc)
+        dt = st.suggested_dt()
+        for _ in range(warm):
+            st.advance(dt)
+            st.diagnostics()
+        before = st.stage_times()
+        c0, w0 = time.process_time(), time.perf_counter()
+        for _ in range(steps):
+            st.advance(dt)
+            st.diagnostics()
+        cpu, wall = (time.process_time() - c0) / steps, (time.perf_counter() - w0) / steps
+        after = st.stage_times()
+        per = {k: (after[k] - before[k]) / steps for k in after}
+        rows.append((size, st.solver.cell_mesh.num_cells, wall, cpu, per))
+    keys = [k for k in rows[0][4] if k != "output"]
+    out = ["| mesh size | cells | wall ms/step | CPU ms/step | " + " | ".join(keys) + " |",
+           "|---" * (4 + len(keys)) + "|"]
+    for size, cells, wall, cpu, per in rows:
+        out.append(f"| {size:g} | {cells} | {1e3 * wall:.1f} | {1e3 * cpu:.1f} | "
+                   + " | ".join(f"{1e3 * per[k]:.1f}" for k in keys) + " |")
+    return "\n".join(out)
+
+
+def _finish(diag: dict, wall: float, steps: int, label: str) -> dict:
+    t = diag["t"]
+    late = t >= 0.5
+    vx = (diag["xc"][late][-1] - diag["xc"][late][0]) / (t[late][-1] - t[late][0])
+    return dict(label=label, area=diag["area"][-1], perimeter=diag["perimeter"][-1], xc=diag["xc"][-1], vx=vx,
+                wall=wall, steps=steps)
+
+
+def run_fe(h=1 / 30, size=0.05, cfl=0.5, degree=1, T=None, label=None) -> dict:
+    from fem_cell.fe import make_stepper
+
+    sc = load_scene("demos/scenes/circle.toml", [f"grid.h={h}", f"method.fe.mesh_size={size}",
+                                                  f"method.fe.cfl={cfl}", f"method.fe.degree={degree}"])
+    T = T or sc.T
+    st = make_stepper(sc)
+    dt = st.suggested_dt()
+    rows = {k: [] for k in ("t", "area", "perimeter", "xc")}
+    w0 = time.perf_counter()
+    while st.t < T - 1e-12:
+        st.advance(min(dt, T - st.t))
+        d = st.diagnostics()
+        for k in rows:
+            rows[k].append(st.t if k == "t" else d[k])
+    wall = time.perf_counter() - w0
+    return _finish({k: np.array(v) for k, v in rows.items()}, wall, st.steps,
+                   label or f"FE P{degree} h=1/{round(1 / h)} mesh {size} cfl {cfl}")
+
+
+def run_fd(h=1 / 30) -> dict:
+    """The FD reference; area and perimeter by the contour (second order), centroid of the contour polygon."""
+    from fem_cell.fd import make_stepper
+    from fem_cell.levelset.contour import zero_contours
+    from fem_cell.shapes import polygon_area, polygon_centroid, polygon_perimeter
+
+    sc = load_scene("demos/scenes/circle.toml", [f"grid.h={h}", "method.name=fd"])
+    st = make_stepper(sc)
+    dt = st.suggested_dt()
+    T = sc.T
+    rows = {k: [] for k in ("t", "area", "perimeter", "xc")}
+    w0 = time.perf_counter()
+    k = 0
+    while st.t < T - 1e-12:
+        st.advance(min(dt, T - st.t))
+        k += 1
+        if k % 100 == 0 or st.t >= T - 1e-12:
+            poly = zero_contours(st.psi, st.grid)[0]
+            rows["t"].append(st.t)
+            rows["area"].append(polygon_area(poly))
+            rows["perimeter"].append(polygon_perimeter(poly))
+            rows["xc"].append(polygon_centroid(poly)[0])
+    wall = time.perf_counter() - w0
+    return _finish({k: np.array(v) for k, v in rows.items()}, wall, st.steps, f"FD h=1/{round(1 / h)}")
+
+
+def circle_table(fd: bool) -> str:
+    ref = run_fe(h=1 / 60, size=0.025, cfl=0.25, label="FE reference h=1/60 mesh 0.025 cfl 0.25")
+    runs = [run_fe(), run_fe(cfl=0.25), run_fe(h=1 / 45, size=0.035, cfl=0.25)]
+    if fd:
+        runs.append(run_fd())
+    out = ["| run | steps | wall s | area | perimeter | xc | vx (t >= 0.5) | err area | err perim | err xc | err vx |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in [ref] + runs:
+        e = {k: abs(r[k] - ref[k]) for k in ("area", "perimeter", "xc", "vx")}
+        out.append(f"| {r['label']} | {r['steps']} | {r['wall']:.1f} | {r['area']:.5f} | {r['perimeter']:.5f} | "
+                   f"{r['xc']:.5f} | {r['vx']:.4f} | " + " | ".join(f"{e[k]:.2e}" for k in e) + " |")
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--circle", action="store_true", help="also run the circle scene to t = 0.5556")
+    ap.add_argument("--fd", action="store_true", help="with --circle: also the FD reference at h = 1/30")
+    ap.add_argument("--no-stages", action="store_true", help="skip the per-stage table")
+    args = ap.parse_args()
+    if not args.no_stages:
+        print("Per-step cost, circle scene, h = 1/30, P1 (ms):\n")
+        print(stage_table())
+        print()
+    if args.circle:
+        print("Circle scene to t = 0.5556:\n")
+        print(circle_table(args.fd))
+
+
+if __name__ == "__main__":
+    main()
