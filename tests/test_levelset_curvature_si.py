@@ -56,13 +56,15 @@ def run_explicit(h, c=EXPLICIT_C, t_end=T):
     return psi, g
 
 
-def run_si(h, dt, band=20, stages=2):
+def run_si(h, dt, band=20, stages=2, scheme="heun", reinit=True):
     """Semi-implicit steps, reinitialised after each (a distance function: the case of the solvers)."""
     g, psi = grid(h)
     n = round(T / dt)
-    stepper = SemiImplicitCurvature(g, T / n, C2, stages=stages)
+    stepper = SemiImplicitCurvature(g, T / n, C2, stages=stages, scheme=scheme)
     for _ in range(n):
-        psi = reinitialize(stepper.step(psi), g, band=band)
+        psi = stepper.step(psi)
+        if reinit:
+            psi = reinitialize(psi, g, band=band)
     return psi, g
 
 
@@ -98,6 +100,19 @@ def test_semi_implicit_first_order_in_time():
 
 def errors_signed(psi, g):
     return math.sqrt(area_subcell(psi, g) / math.pi) - R_EXACT
+
+
+def test_corrected_scheme_second_order_in_time():
+    """scheme="corrected" preconditions only the correction to the predictor: second order in time (temporal
+    self-convergence at h = 0.025, no reinitialisation; measured 2.25), smaller errors than "heun" with it."""
+    ref = errors_signed(*run_si(0.025, DT_REF, scheme="corrected", reinit=False))
+    errs = [abs(errors_signed(*run_si(0.025, dt, scheme="corrected", reinit=False)) - ref) for dt in DTS]
+    rate = observed_rate(DTS, errs)
+    assert rate >= 2.0 - 0.2, f"corrected: temporal rate {rate:.2f}; errors {errs}"
+    assert errs[-1] < 1e-5, f"corrected: temporal error {errs[-1]:.2e} at dt = {DTS[-1]}"
+    # with reinitialisation after every step, against the exact radius (measured 1.4e-4 vs 1.8e-3 for "heun")
+    e = errors(*run_si(0.0125, 0.001, scheme="corrected"))[0]
+    assert e < 3e-4, f"corrected: radius error {e:.2e} at h = 0.0125, dt = 0.001"
 
 
 def test_semi_implicit_allows_advective_steps():
@@ -137,6 +152,8 @@ def test_bad_input():
         SemiImplicitCurvature(g, 0.1, -1.0)
     with pytest.raises(ValueError, match="stages"):
         SemiImplicitCurvature(g, 0.1, 1.0, stages=3)
+    with pytest.raises(ValueError, match="scheme"):
+        SemiImplicitCurvature(g, 0.1, 1.0, scheme="bdf2")
     with pytest.raises(ValueError, match="psi"):
         SemiImplicitCurvature(g, 0.1, 1.0).step(np.zeros((4, 4)))
 
@@ -147,10 +164,16 @@ def _table():
     print(f"explicit, dt = {EXPLICIT_C} h^2/C2, h = {hs}")
     for k, name in ((0, "radius"), (1, "contour max")):
         print(f"| {name} | " + " | ".join(f"{e:.2e}" for e in ex[:, k]) + f" | {observed_rate(hs, ex[:, k]):.2f} |")
-    for stages in (2, 1):
-        errs = [errors(*run_si(0.0125, dt, stages=stages))[0] for dt in [0.016, 0.008] + DTS]
-        print(f"semi-implicit stages={stages}, h = 0.0125, dt = {[0.016, 0.008] + DTS}: radius errors")
+    for stages, scheme in ((2, "heun"), (2, "corrected"), (1, "heun")):
+        errs = [errors(*run_si(0.0125, dt, stages=stages, scheme=scheme))[0] for dt in [0.016, 0.008] + DTS]
+        print(f"semi-implicit stages={stages} {scheme}, h = 0.0125, dt = {[0.016, 0.008] + DTS}: radius errors")
         print("| " + " | ".join(f"{e:.2e}" for e in errs) + " |")
+    for scheme in ("heun", "corrected"):
+        for reinit in (False, True):
+            ref = errors_signed(*run_si(0.025, DT_REF, scheme=scheme, reinit=reinit))
+            errs = [abs(errors_signed(*run_si(0.025, dt, scheme=scheme, reinit=reinit)) - ref) for dt in DTS]
+            print(f"temporal self-convergence h = 0.025 {scheme} reinit={reinit}, dt = {DTS}: "
+                  + " | ".join(f"{e:.2e}" for e in errs) + f" | rate {observed_rate(DTS, errs):.2f}")
     h = 0.0125
     g0, psi0 = grid(h)
     for c in (0.6, 0.8, 1.0, 1.5):

@@ -90,9 +90,15 @@ class SemiImplicitCurvature:
     stages : {2, 1}
         Heun predictor-corrector on the preconditioned increment (default) or
         Smereka's single step (see :meth:`step`).
+    scheme : {"heun", "corrected"}
+        With ``stages=2``: ``"heun"`` (default) averages two preconditioned
+        increments; ``"corrected"`` preconditions only the correction to the
+        predictor, which makes the stabilisation term O(dt^3) per step
+        (second order in time without reinitialisation, 3-10x smaller errors
+        with it; see :meth:`step` and ``docs/levelset.md``).
     """
 
-    def __init__(self, grid: Grid, dt: float, C2: float, stages: int = 2):
+    def __init__(self, grid: Grid, dt: float, C2: float, stages: int = 2, scheme: str = "heun"):
         if not dt > 0.0:
             raise ValueError(f"dt must be positive, got {dt!r}")
         if not C2 >= 0.0:
@@ -103,6 +109,9 @@ class SemiImplicitCurvature:
         if stages not in (1, 2):
             raise ValueError(f"stages must be 1 (Smereka) or 2 (Heun), got {stages!r}")
         self.stages = stages
+        if scheme not in ("heun", "corrected"):
+            raise ValueError(f"scheme must be 'heun' or 'corrected', got {scheme!r}")
+        self.scheme = scheme
         self.L = laplacian_matrix(grid)
         n = grid.nx * grid.ny
         # minimum-degree ordering on A^T + A: half the fill of the default COLAMD here (2 ms vs 3.3 ms per solve)
@@ -130,12 +139,23 @@ class SemiImplicitCurvature:
         ``psi^{n+1} = psi^n + (d(psi^n) + d(psi^n + d(psi^n))) / 2``: forward Euler is unstable
         with the ENO2 upwind differences of ``V_rest``, Heun is not (amplification of the curvature
         modes ``1 - r + r^2/2``, ``r`` in ``[0, 1)``). Still first order in time.
+
+        With ``scheme="corrected"`` the predictor ``psi* = psi^n + d(psi^n)`` is kept and only the
+        correction towards the explicit Heun value ``Y = psi^n + dt (E(psi^n) + E(psi*))/2`` is
+        preconditioned: ``psi^{n+1} = psi* + (I - dt C2 L)^{-1} (Y - psi*)``. The stabilisation then
+        acts on an O(dt^2) quantity, so the scheme is second order in time; the frozen-coefficient
+        amplification of the curvature modes stays in ``[-1/2, 1]``.
         """
         g = self.grid
         g.check(psi, "psi")
         psi = np.asarray(psi, dtype=float)
-        d1 = self._increment(psi, V_rest)
         if self.stages == 1:
-            return psi + d1
+            return psi + self._increment(psi, V_rest)
+        if self.scheme == "corrected":
+            e0 = self.explicit_rhs(psi, V_rest)
+            star = psi + self._lu.solve(self.dt * e0.ravel()).reshape(g.shape)
+            heun = psi + (0.5 * self.dt) * (e0 + self.explicit_rhs(star, V_rest))
+            return star + self._lu.solve((heun - star).ravel()).reshape(g.shape)
+        d1 = self._increment(psi, V_rest)
         d2 = self._increment(psi + d1, V_rest)
         return psi + 0.5 * (d1 + d2)
