@@ -179,3 +179,14 @@ def test_run_traveling_quick_without_output():
     r = run_traveling(None, mode="fixed-point", out_dir=None, quick=True)
     assert r.converged and r.settings.m == 40 and r.settings.n == 300
     assert r.s0 == pytest.approx(1.2443450, rel=1e-3)  # the fine-mesh fixed point (docs/traveling.md)
+
+
+@pytest.mark.parametrize("mode", ["paper", "fixed-point"])
+def test_without_flux_term_the_answer_is_the_circle_of_g_zero(mode):
+    from fem_cell.traveling import circle_solution
+
+    p = PARAMS.with_(terms=("protrusion", "curvature"))
+    r = iterate(p, TravelingSettings(mode=mode, iterations=3, **COARSE))
+    s0, k = circle_solution(p, 0.0)
+    assert r.s0 == pytest.approx(s0, rel=1e-10) and r.k == pytest.approx(k, rel=1e-9)
+    assert r.area == pytest.approx(s0**2 / math.pi, rel=1e-9)

@@ -17,7 +17,7 @@ diameter.
 with ``S`` a cosine-series fit of the variationally consistent FE flux and no
 shift, until the relative change of ``g`` (max over ``[0, pi]``) and of
 ``s0`` and ``k`` are below ``tol``. The residual ``r_j = max|T(g_j) - g_j| /
-max|g_j|`` and the contraction factor ``r_j / r_{j-1}`` are recorded per
+max(|T(g_j)|, |g_j|)`` and the contraction factor ``r_j / r_{j-1}`` are recorded per
 iteration.
 """
 
@@ -260,13 +260,17 @@ def iterate(params: ModelParams, settings: TravelingSettings | None = None,
                 g_next = fit
         except SolverFailure as exc:
             raise SolverFailure(f"traveling iteration {it}: {exc}") from None
+        if not params.solves_b:
+            # without the flux term in V_n, |grad b| does not move the boundary: T(g) = 0
+            g_next, shift = CosineSeries([0.0]), 0.0
         g_old, g_new = g(PHI_CHECK), g_next(PHI_CHECK)
-        res = float(np.max(np.abs(g_new - g_old)) / max(np.max(np.abs(g_new)), 1e-300))
+        scale = max(float(np.max(np.abs(g_new))), float(np.max(np.abs(g_old))))
+        res = float(np.max(np.abs(g_new - g_old)) / scale) if scale > 0 else 0.0
         ds0 = abs(shape.s0 / prev_shape.s0 - 1.0) if prev_shape else math.nan
         dk = abs(shape.k / prev_shape.k - 1.0) if prev_shape else math.nan
         rec = {
             "iteration": it, "s0": shape.s0, "k": shape.k, "area": shape.area,
-            "residual": res, "contraction": res / prev_res if it > 1 else math.nan,
+            "residual": res, "contraction": res / prev_res if it > 1 and prev_res > 0 else math.nan,
             "ds0": ds0, "dk": dk, "shift": shift, "grad_min": float(grad.min()), "grad_max": float(grad.max()),
             "mesh_size": h, "cells": res_field.cell_mesh.num_cells, "newton": res_field.newton.iterations,
             "seconds": time.perf_counter() - t0,
