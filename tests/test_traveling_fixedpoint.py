@@ -190,3 +190,14 @@ def test_without_flux_term_the_answer_is_the_circle_of_g_zero(mode):
     s0, k = circle_solution(p, 0.0)
     assert r.s0 == pytest.approx(s0, rel=1e-10) and r.k == pytest.approx(k, rel=1e-9)
     assert r.area == pytest.approx(s0**2 / math.pi, rel=1e-9)
+
+
+def test_damping_converges_to_the_same_fixed_point(two_starts):
+    """omega = 0.5: contraction about 1 - omega (1 - 0.05) = 0.525, the same fixed point."""
+    st, a, _ = two_starts
+    r = iterate(PARAMS, TravelingSettings(mode="fixed-point", tol=1e-8, damping=0.5, **COARSE),
+                g0=lambda p: 0.2 + 0.0 * p)
+    assert r.converged
+    c = [h["contraction"] for h in r.history[3:]]
+    assert max(c) < 0.6 and min(c) > 0.45, c
+    assert abs(r.s0 - a.s0) <= 2 * st.tol * a.s0 / (1 - max(c)) and abs(r.k - a.k) <= 4 * st.tol * a.k / (1 - max(c))
