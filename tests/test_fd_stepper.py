@@ -146,3 +146,12 @@ def test_driver_run_writes_outputs(tmp_path):
     assert s["status"] == "ok" and s["method"] == "fd" and s["t"] == pytest.approx(0.002)
     assert (tmp_path / "diagnostics.csv").is_file()
     assert list((tmp_path / "fields").glob("fd_*.vti"))
+
+
+def test_level_set_failure_is_not_blamed_on_ftcs():
+    st = make_stepper(circle_scene(20))
+    dt = st.suggested_dt()
+    run_steps(st, dt, 5)
+    st.psi[40, 20] = np.nan  # a level set gone bad (e.g. a violated advective CFL)
+    with pytest.raises(SolverFailure, match="the level set blew up"):
+        run_steps(st, dt, 3)

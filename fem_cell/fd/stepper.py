@@ -261,6 +261,16 @@ class FDStepper:
 
     def _blow_up(self, dt: float, bmax: float, bad: int) -> None:
         p = self.params
+        vmax = float(np.nanmax(np.abs(self._V))) if np.isfinite(self._V).any() else math.inf
+        cfl = vmax * dt / self.h
+        if not np.isfinite(self.psi).all() or not cfl <= 0.5:
+            # b inherits the NaNs of psi through theta: the level set failed first
+            raise SolverFailure(
+                f"fd: the level set blew up at t = {self.t:.6g} (step {self.steps + 1}), and b with it: "
+                f"max|V| = {vmax:.4g} gives the advective CFL number max|V| dt/h = {cfl:.3g} > 0.5 of ENO2 + Heun "
+                f"(dt = {dt:.6g}, h = {self.h:.6g}). Reduce time.dt below {0.5 * self.h / vmax:.4g}, or keep "
+                "method.fd.kappa_clip = true (an unclipped curvature at the medial axis makes V unbounded)",
+                t=self.t, step=self.steps)
         limit = stable_dt_limit(self.h, p.b0, p.diffusion_factor)
         what = (f"{bad} non-finite values of b" if bad else
                 f"max b = {bmax:.8g} > b0 = {p.b0:g} (the maximum principle forbids b > b0)")
