@@ -176,3 +176,17 @@ def test_mesh_size_too_coarse_is_a_scene_error():
 
     with pytest.raises(SceneError, match="mesh_size"):
         make_stepper(_scene(fe={"mesh_size": 0.5}))
+
+
+@pytest.mark.parametrize("fe", [{"degree": 2, "curved": True}, {"time_scheme": "bdf2"},
+                                {"curvature": "explicit"}])
+def test_options_run_and_agree(fe, short_run):
+    """P2 on curved meshes, BDF2 and explicit curvature give nearly the same cell after a short run."""
+    ref, _ = short_run
+    st = _run(make_stepper(_scene(1 / 30, 0.03, fe=fe)), 0.03)
+    d, r = st.diagnostics(), ref.diagnostics()
+    assert d["area"] == pytest.approx(r["area"], rel=5e-3)
+    assert d["xc"] == pytest.approx(r["xc"], rel=2e-2, abs=2e-3)
+    # at t = 0.03 b is in its initial transient (the flux grows from 0); backward Euler at dt = 3.3e-3 differs
+    # from the explicit option's dt = 2.8e-4 by 2.9 % there (measured)
+    assert d["flux_integral"] == pytest.approx(r["flux_integral"], rel=4e-2)
