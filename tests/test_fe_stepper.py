@@ -54,15 +54,17 @@ def test_boundary_geometry_second_order():
 def test_flux_free_circle_follows_the_ode():
     """terms without "flux": the circle stays a circle with R' = A - C2/R, xc' = B (b not solved).
 
-    First order (semi-implicit curvature, dt = cfl h / max|V|); measured rates 0.82 (R) and 1.12 (xc)
-    over these levels, per-level rates rising toward 1 (docs/fe_solver.md)."""
+    dt = cfl h / max|V|, boundary sampled at 1.5 h. The translation (Heun + ENO2) converges at second
+    order in xc (measured 2.3 over these levels); R, which the first-order curvature splitting moves, has
+    its error change sign near h = 1/27 and then decreases only slowly (1.9e-4 at h = 1/60, 1.1e-4 at
+    1/135, about 0.03 % of R), so only its bound is asserted (docs/fe_solver.md)."""
     hs = [1 / 18, 1 / 27, 1 / 40, 1 / 60]
     res = [flux_free_circle_errors(h, T=0.2) for h in hs]
     eR, ex = [r[0] for r in res], [r[1] for r in res]
-    for name, errs, bound in (("R", eR, 1.2e-3), ("xc", ex, 4e-3)):
-        rate = observed_rate(hs, errs)
-        assert rate >= 1 - 0.2, f"{name}: observed rate {rate:.2f}, errors {errs}"
-        assert errs[-1] < bound, f"{name}: {errs}"
+    rate = observed_rate(hs, ex)
+    assert rate >= 2 - 0.2, f"xc: observed rate {rate:.2f}, errors {ex}"
+    assert ex[-1] < 3e-4, ex
+    assert max(eR[2:]) < 3e-4, eR
 
 
 @pytest.fixture(scope="module")

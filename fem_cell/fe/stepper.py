@@ -7,12 +7,14 @@ One step from ``psi^n`` (background grid) and ``b^n`` (on the previous mesh)::
     transfer    b^n (and b^{n-1} for BDF2) onto the new mesh, b0 outside        actin.ActinSolver.set_mesh
     newton      b^{n+1}: backward Euler (or BDF2), b = b0 on dOmega^n           actin.ActinSolver.step
     flux        |grad b| at the boundary dofs (residual-based, lumped)          boundary_flux
-    boundary    phi, kappa at those points from psi^n (bilinear interpolation
-                of the grid normals and curvature), P = spline length
+    boundary    points ~h apart on the boundary spline; |grad b| interpolated
+                there in arc length; phi, kappa from psi^n (bilinear
+                interpolation of the grid normals and curvature); P = spline length
     speed       V_rest = V_n without the curvature term                         model.normal_speed
     extension   V_rest to every grid node (closest point, constant along n)     levelset.extension
-    eno         psi^{n+1}: semi-implicit curvature + Godunov ENO2 for V_rest    levelset.curvature_si
-                (or "explicit": full V_n extended, ENO2 + Heun)                 levelset.advect
+    eno         psi^{n+1}: Godunov ENO2 + Heun for V_rest, then the curvature   levelset.advect,
+                motion by the semi-implicit step (Lie splitting)                levelset.curvature_si
+                (or "explicit": full V_n extended, ENO2 + Heun)
     reinit      every J steps                                                   levelset.reinit
 
 Without the ``"flux"`` term b is not solved at all (no mesh, no Newton): the
@@ -378,22 +380,28 @@ class FEStepper:
                 return None
             t1 = clock()
             fl = self.solver.flux()
-            pts, grad_b, weights = fl.points, fl.grad_b, fl.weights
             out.update(newton_its=info.iterations, flux=fl)
         else:
             t1 = clock()
-            pts = rb.points
-            weights = np.full(len(pts), rb.length / len(pts))
+            fl = None
+        # V is evaluated at points about h apart on the boundary spline (not only at the mesh's boundary
+        # dofs): the extension interpolates linearly between them, and a mesh-size spacing would put an
+        # O(mesh_size^2) floor under the motion. |grad b| is interpolated periodically in arc length.
+        L = rb.length
+        n = max(len(rb.points), int(math.ceil(L / self.h)))
+        s = np.arange(n) * (L / n)
+        pts = rb.spline(s)
+        if fl is not None:
+            grad_b = np.interp(s, fl.arclength, fl.grad_b, period=L)
         phi, kappa = boundary_geometry(self.psi, self.grid, pts)
-        P = rb.length
+        P = L
         V_full = normal_speed(p, phi, kappa, P, grad_b)
         if self.curvature_mode == "semi-implicit":
             V_move = normal_speed(p, phi, np.zeros_like(kappa), P, grad_b)  # the curvature term is implicit
         else:
             V_move = V_full
         self._times["flux"] += clock() - t1
-        out.update(points=pts, weights=weights, phi=phi, kappa=kappa, P=P, V_full=V_full, V_move=V_move,
-                   grad_b=grad_b)
+        out.update(points=pts, phi=phi, kappa=kappa, P=P, V_full=V_full, V_move=V_move, grad_b=grad_b)
         return out
 
     def _reinit(self, psi: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -408,13 +416,21 @@ class FEStepper:
         return np.clip(psi, -lim, lim, out=psi)
 
     def _move(self, Vg: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """psi^{n+1}: ``psi_t + V |grad psi| = 0`` by Godunov ENO2 + Heun, then (semi-implicit mode)
+        the curvature motion ``psi_t = C2 kappa |grad psi|`` by the semi-implicit step.
+
+        Splitting the two (Lie) instead of handing V to the semi-implicit step as its explicit part keeps
+        the dominant protrusion motion second order in time (Heun): on the flux-free circle the centroid
+        error went from 6.3e-3 to 1.3e-3 at h = 1/30 (translation and curvature flow commute for a circle).
+        """
         p = self.params
+        psi = advect_normal(self.psi, Vg, self.h, dt)
         if self.curvature_mode == "semi-implicit" and "curvature" in p.terms and p.C2 > 0:
             si = self._si.get(dt)
             if si is None or si.grid.shape != self.grid.shape:
                 si = self._si[dt] = SemiImplicitCurvature(self.grid, dt, p.C2)
-            return si.step(self.psi, Vg)
-        return advect_normal(self.psi, Vg, self.h, dt)
+            psi = si.step(psi, None)
+        return psi
 
     def _accept(self, fields: dict[str, Any], transfer, dt: float) -> None:
         p, L = self.params, self._last
