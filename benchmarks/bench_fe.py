@@ -5,7 +5,7 @@
 2. The circle scene to t = 0.5556 with the FE solver at a few settings and
    the FD reference at h = 1/30 (``--fd``), their final area, perimeter,
    centroid and mean velocity over t >= 0.5, the errors against a fine FE
-   reference (h = 1/60, mesh 0.025, cfl 0.25) and the wall times.
+   reference (h = 1/60, mesh 0.025, cfl 0.5) and the wall times.
 
 Run::
 
@@ -54,12 +54,12 @@ def stage_table(sizes=(0.1, 0.05, 0.025), steps=30, warm=12) -> str:
     return "\n".join(out)
 
 
-def _finish(diag: dict, wall: float, steps: int, label: str) -> dict:
+def _finish(diag: dict, wall: float, steps: int, label: str, cpu: float = float("nan")) -> dict:
     t = diag["t"]
     late = t >= 0.5
     vx = (diag["xc"][late][-1] - diag["xc"][late][0]) / (t[late][-1] - t[late][0])
     return dict(label=label, area=diag["area"][-1], perimeter=diag["perimeter"][-1], xc=diag["xc"][-1], vx=vx,
-                wall=wall, steps=steps)
+                wall=wall, cpu=cpu, steps=steps)
 
 
 def run_fe(h=1 / 30, size=0.05, cfl=0.5, degree=1, T=None, label=None) -> dict:
@@ -71,15 +71,15 @@ def run_fe(h=1 / 30, size=0.05, cfl=0.5, degree=1, T=None, label=None) -> dict:
     st = make_stepper(sc)
     dt = st.suggested_dt()
     rows = {k: [] for k in ("t", "area", "perimeter", "xc")}
-    w0 = time.perf_counter()
+    w0, c0 = time.perf_counter(), time.process_time()
     while st.t < T - 1e-12:
         st.advance(min(dt, T - st.t))
         d = st.diagnostics()
         for k in rows:
             rows[k].append(st.t if k == "t" else d[k])
-    wall = time.perf_counter() - w0
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     return _finish({k: np.array(v) for k, v in rows.items()}, wall, st.steps,
-                   label or f"FE P{degree} h=1/{round(1 / h)} mesh {size} cfl {cfl}")
+                   label or f"FE P{degree} h=1/{round(1 / h)} mesh {size} cfl {cfl}", cpu)
 
 
 def run_fd(h=1 / 30) -> dict:
@@ -93,7 +93,7 @@ def run_fd(h=1 / 30) -> dict:
     dt = st.suggested_dt()
     T = sc.T
     rows = {k: [] for k in ("t", "area", "perimeter", "xc")}
-    w0 = time.perf_counter()
+    w0, c0 = time.perf_counter(), time.process_time()
     k = 0
     while st.t < T - 1e-12:
         st.advance(min(dt, T - st.t))
@@ -104,21 +104,22 @@ def run_fd(h=1 / 30) -> dict:
             rows["area"].append(polygon_area(poly))
             rows["perimeter"].append(polygon_perimeter(poly))
             rows["xc"].append(polygon_centroid(poly)[0])
-    wall = time.perf_counter() - w0
-    return _finish({k: np.array(v) for k, v in rows.items()}, wall, st.steps, f"FD h=1/{round(1 / h)}")
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    return _finish({k: np.array(v) for k, v in rows.items()}, wall, st.steps, f"FD h=1/{round(1 / h)}", cpu)
 
 
 def circle_table(fd: bool) -> str:
-    ref = run_fe(h=1 / 60, size=0.025, cfl=0.25, label="FE reference h=1/60 mesh 0.025 cfl 0.25")
-    runs = [run_fe(), run_fe(cfl=0.25), run_fe(h=1 / 45, size=0.035, cfl=0.25)]
+    ref = run_fe(h=1 / 60, size=0.025, cfl=0.5, label="FE reference h=1/60 mesh 0.025 cfl 0.5")
+    runs = [run_fe(size=0.1), run_fe(), run_fe(cfl=0.25), run_fe(h=1 / 45, size=0.035)]
     if fd:
         runs.append(run_fd())
-    out = ["| run | steps | wall s | area | perimeter | xc | vx (t >= 0.5) | err area | err perim | err xc | err vx |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| run | steps | wall s | CPU s | area | perimeter | xc | vx (t >= 0.5) | err area | err perim | err xc "
+           "| err vx |", "|---" * 12 + "|"]
     for r in [ref] + runs:
         e = {k: abs(r[k] - ref[k]) for k in ("area", "perimeter", "xc", "vx")}
-        out.append(f"| {r['label']} | {r['steps']} | {r['wall']:.1f} | {r['area']:.5f} | {r['perimeter']:.5f} | "
-                   f"{r['xc']:.5f} | {r['vx']:.4f} | " + " | ".join(f"{e[k]:.2e}" for k in e) + " |")
+        out.append(f"| {r['label']} | {r['steps']} | {r['wall']:.1f} | {r['cpu']:.1f} | {r['area']:.5f} | "
+                   f"{r['perimeter']:.5f} | {r['xc']:.5f} | {r['vx']:.4f} | " + " | ".join(f"{e[k]:.2e}" for k in e)
+                   + " |")
     return "\n".join(out)
 
 

@@ -145,7 +145,6 @@ class FEStepper:
         self._last: dict[str, Any] = {}
         self._diag_prev: tuple[float, float] | None = None  # (t, area) of the previous diagnostics
         self._mesh_prev: tuple[float, float] | None = None  # (area, mass) of the previous accepted b
-        self._V_boundary: tuple[NDArray, NDArray] | None = None
         self._dt_cap = math.inf
         self._out_pvd = None
 
@@ -441,7 +440,6 @@ class FEStepper:
         L["flux_abs"] = flux_abs if fl is not None else None
         L["area_rate"] = area_rate(p, fields["P"], flux_abs)
         L["mesh_contour"] = self._contour()
-        self._V_boundary = (fields["points"], fields["V_full"])
         if self.solver is not None:
             s = self.solver
             M, A = s.mass(), s.area
