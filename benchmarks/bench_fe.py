@@ -12,6 +12,7 @@ Run::
     .venv/bin/python benchmarks/bench_fe.py            # stage table only (about 1 min)
     .venv/bin/python benchmarks/bench_fe.py --circle   # plus the FE circle runs (several minutes)
     .venv/bin/python benchmarks/bench_fe.py --circle --fd   # plus the FD reference (1-2 min more)
+    .venv/bin/python benchmarks/bench_fe.py --no-stages --shapes   # the four seed shapes, FE and FD
 """
 
 from __future__ import annotations
@@ -123,10 +124,41 @@ def circle_table(fd: bool) -> str:
     return "\n".join(out)
 
 
+def _contour(stepper) -> tuple[float, float, float]:
+    from fem_cell.levelset.contour import zero_contours
+    from fem_cell.shapes import polygon_area, polygon_centroid, polygon_perimeter
+
+    poly = zero_contours(stepper.psi, stepper.grid)[0]
+    return polygon_area(poly), polygon_perimeter(poly), float(polygon_centroid(poly)[0])
+
+
+def shapes_table() -> str:
+    """The four seed shapes at default settings to t = 0.5556: FE and FD, zero-contour measures."""
+    from fem_cell.fd import make_stepper as make_fd
+    from fem_cell.fe import make_stepper as make_fe
+
+    out = ["| shape | FE area | FD area | FE perimeter | FD perimeter | FE xc | FD xc | FE s | FD s |",
+           "|---" * 9 + "|"]
+    for shape in ("circle", "ellipse", "peanut", "petal"):
+        res = []
+        for make, over in ((make_fe, []), (make_fd, ["method.name=fd"])):
+            sc = load_scene(f"demos/scenes/{shape}.toml", over)
+            st = make(sc)
+            dt = st.suggested_dt()
+            w0 = time.perf_counter()
+            while st.t < sc.T - 1e-12:
+                st.advance(min(dt, sc.T - st.t))
+            res.append((*_contour(st), time.perf_counter() - w0))
+        (a1, p1, x1, w1), (a2, p2, x2, w2) = res
+        out.append(f"| {shape} | {a1:.5f} | {a2:.5f} | {p1:.5f} | {p2:.5f} | {x1:.5f} | {x2:.5f} | {w1:.1f} | {w2:.1f} |")
+    return "\n".join(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--circle", action="store_true", help="also run the circle scene to t = 0.5556")
     ap.add_argument("--fd", action="store_true", help="with --circle: also the FD reference at h = 1/30")
+    ap.add_argument("--shapes", action="store_true", help="the four seed shapes, FE and FD (about 5 min)")
     ap.add_argument("--no-stages", action="store_true", help="skip the per-stage table")
     args = ap.parse_args()
     if not args.no_stages:
@@ -136,6 +168,10 @@ def main() -> None:
     if args.circle:
         print("Circle scene to t = 0.5556:\n")
         print(circle_table(args.fd))
+        print()
+    if args.shapes:
+        print("Four seed shapes to t = 0.5556, default settings:\n")
+        print(shapes_table())
 
 
 if __name__ == "__main__":

@@ -192,3 +192,35 @@ def test_options_run_and_agree(fe, short_run):
     # at t = 0.03 b is in its initial transient (the flux grows from 0); backward Euler at dt = 3.3e-3 differs
     # from the explicit option's dt = 2.8e-4 by 2.9 % there (measured)
     assert d["flux_integral"] == pytest.approx(r["flux_integral"], rel=4e-2)
+
+
+def _contour_measures(stepper):
+    from fem_cell.levelset.contour import zero_contours
+    from fem_cell.shapes import polygon_area, polygon_centroid, polygon_perimeter
+
+    poly = zero_contours(stepper.psi, stepper.grid)[0]
+    return polygon_area(poly), polygon_perimeter(poly), polygon_centroid(poly)[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("shape", ["circle", "ellipse", "peanut", "petal"])
+def test_seed_shapes_fe_agrees_with_fd(shape):
+    """The four seed shapes at default settings to t = 0.5556, FE against the FD reference, both measured by
+    their zero-contour polygons. Tolerances from the circle's convergence table (docs/fe_solver.md): FD at
+    h = 1/30 is off the fine FE reference by 3.6e-3 (area), 9.5e-3 (perimeter), 4.9e-3 (xc), and the FE run
+    by less; twice their sum is allowed."""
+    from fem_cell.fd import make_stepper as make_fd
+    from fem_cell.scene import load_scene
+
+    from conftest import SCENES
+
+    sc = load_scene(SCENES / f"{shape}.toml")
+    fe = _run(make_stepper(sc), sc.T)
+    fd = make_fd(load_scene(SCENES / f"{shape}.toml", ["method.name=fd"]))
+    dt = fd.suggested_dt()
+    while fd.t < sc.T - 1e-12:
+        fd.advance(min(dt, sc.T - fd.t))
+    (a1, p1, x1), (a2, p2, x2) = _contour_measures(fe), _contour_measures(fd)
+    assert abs(a1 - a2) < 0.015, (a1, a2)
+    assert abs(p1 - p2) < 0.03, (p1, p2)
+    assert abs(x1 - x2) < 0.03, (x1, x2)
