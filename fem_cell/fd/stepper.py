@@ -123,6 +123,8 @@ class FDStepper:
         self._P = math.nan
         self._bmax = -math.inf  # largest b since the last diagnostics (the maximum-principle margin)
         self._last_dt = math.nan
+        log.info("fd: %d x %d nodes, h = %.6g, default dt = %.6g, options %s", *self.grid.shape, self.h,
+                 self.suggested_dt(), self.opts)
         self._times = dict(gradb=0.0, ftcs=0.0, geometry=0.0, speed=0.0, advect=0.0, reinit=0.0, diagnostics=0.0)
 
     # --- Stepper protocol -------------------------------------------------------------------------------------
