@@ -28,12 +28,23 @@ __all__ = [
     "write_rows_csv",
     "markdown_table",
     "QUANTITIES",
+    "ACCURATE_COLUMNS",
+    "accurate_values",
 ]
 
 log = logging.getLogger(__name__)
 
 #: The scalar quantities compared at the end time.
 QUANTITIES = ("area", "perimeter", "xc", "vx")
+
+#: Diagnostics columns that give each method's *accurate* geometry (second order in h): the FD reference's
+#: own columns are the paper's formulas (vertex-count area, integral of div n, psi-weighted centroid), whose
+#: node-crossing noise would hide the convergence of the boundary itself. The studies compare these; the
+#: paper's values stay in each run's diagnostics.csv and in Case.paper_values.
+ACCURATE_COLUMNS = {
+    "fd": {"area": "area_subcell", "perimeter": "perimeter_contour", "xc": "xa", "yc": "ya"},
+    "fe": {"area": "area", "perimeter": "perimeter", "xc": "xc", "yc": "yc"},
+}
 
 
 @dataclass
@@ -44,7 +55,8 @@ class Case:
     method: str
     settings: dict[str, Any]
     status: str  # "ok" | "failed"
-    values: dict[str, float] = field(default_factory=dict)
+    values: dict[str, float] = field(default_factory=dict)  # accurate geometry (ACCURATE_COLUMNS) at T
+    paper_values: dict[str, float] = field(default_factory=dict)  # the run's own summary values at T
     boundary: np.ndarray | None = None
     wall_s: float = math.nan
     stage_times: dict[str, float] = field(default_factory=dict)
@@ -70,7 +82,8 @@ def run_case(scene: Scene, out_dir: Path, label: str, settings: Mapping[str, Any
     try:
         stepper = mod.make_stepper(scene)
         summary = run(scene, stepper, out_dir / label, progress=False)
-        case.values = {k: summary[k] for k in ("t", "area", "perimeter", "xc", "yc", "vx", "vy")}
+        case.paper_values = {k: summary[k] for k in ("t", "area", "perimeter", "xc", "yc", "vx", "vy")}
+        case.values = accurate_values(out_dir / label / "diagnostics.csv", scene.method)
         case.boundary = np.asarray(stepper.boundary())
         case.stage_times = dict(summary.get("stage_times_s") or {})
         case.steps, case.dt = summary["steps"], summary["dt"]
@@ -81,6 +94,24 @@ def run_case(scene: Scene, out_dir: Path, label: str, settings: Mapping[str, Any
     case.wall_s = time.perf_counter() - t0
     log.info("%s: %s in %.2f s %s", label, case.status, case.wall_s, case.values)
     return case
+
+
+def accurate_values(csv_path: Path, method: str) -> dict[str, float]:
+    """End-of-run accurate geometry from a diagnostics CSV (see :data:`ACCURATE_COLUMNS`).
+
+    ``vx``, ``vy`` are the centroid difference over the last two rows (the
+    velocity lag of the method), like the driver's own.
+    """
+    from ..io import read_diagnostics
+
+    d = read_diagnostics(csv_path)
+    cols = ACCURATE_COLUMNS[method]
+    out = {"t": float(d["t"][-1])}
+    out.update({q: float(d[c][-1]) for q, c in cols.items()})
+    dt = d["t"][-1] - d["t"][-2]
+    out["vx"] = float((d[cols["xc"]][-1] - d[cols["xc"]][-2]) / dt)
+    out["vy"] = float((d[cols["yc"]][-1] - d[cols["yc"]][-2]) / dt)
+    return out
 
 
 def richardson(values: Sequence[float], ratio: float = 2.0) -> tuple[float, float]:

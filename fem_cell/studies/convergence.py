@@ -80,7 +80,7 @@ def study_scene(scene: Scene, quick: bool) -> tuple[Scene, str]:
     # snap it to multiples of 0.2 = lcm(1/10, 1/15), which every level divides
     coarse = scene.with_changes(**{"grid.h": 0.2})
     extent = fit_extent(coarse.with_changes(**{"time.T": T}), T)
-    sized = scene.with_changes(**{"time.T": T, "grid.extent": extent})
+    sized = scene.with_changes(**{"time.T": T, "grid.extent": extent, "output.every": T / 10})
     why = (f"end time T = {T:g} ({'quick' if quick else 'study'} size); grid extent {extent} from the initial "
            f"shape, the front speed bound 2 beta/s0^2 times T, and a 0.25 margin")
     return sized, why
@@ -128,11 +128,14 @@ def convergence(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[
         cases = results[fam.name]
         for h, c in zip(fam.hs, cases):
             row = {"family": fam.name, "h": h, "status": c.status, "wall_s": c.wall_s, "steps": c.steps, "dt": c.dt}
+            is_ref = fam.name == ref_name and c is cases[-1]
             for q in QUANTITIES:
                 v = c.values.get(q, math.nan)
                 row[q] = v
-                row[f"err_{q}"] = abs(v - ref[q])
-            row["err_boundary"] = contour_distance(c.boundary, ref_boundary)[0] if c.boundary is not None else math.nan
+                # where extrapolation failed the reference IS this run: its error is not measurable
+                row[f"err_{q}"] = math.nan if is_ref and not math.isfinite(ref_order[q]) else abs(v - ref[q])
+            row["err_boundary"] = (math.nan if is_ref or c.boundary is None
+                                   else contour_distance(c.boundary, ref_boundary)[0])
             rows.append(row)
         fam_rows = [r for r in rows if r["family"] == fam.name]
         orders[fam.name] = {q: lsq_rate([r["h"] for r in fam_rows], [r[f"err_{q}"] for r in fam_rows])
@@ -144,8 +147,13 @@ def convergence(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[
     write_rows_csv(out / "convergence.csv", rows)
     _plot(out / "convergence.png", rows, fams, ref_name)
     md = [f"# Convergence study: {scene.source}\n\n", f"Sizing: {why}.\n\n",
+          "Quantities: the accurate geometry of each method (FE: the zero-contour polygon; FD: sub-cell area, "
+          "contour length, area centroid; vx from the centroid difference over the last diagnostic interval); "
+          "the FD reference's paper formulas are in each run's diagnostics.csv.\n\n",
           f"Reference: Richardson extrapolation of the three finest {ref_name} levels "
-          f"(observed orders there: " + ", ".join(f"{q} {ref_order[q]:.2f}" for q in QUANTITIES) + ").\n\n",
+          f"(observed orders there: " + ", ".join(f"{q} {ref_order[q]:.2f}" for q in QUANTITIES) + "; where the "
+          "order is nan the differences were not monotone, the reference is the finest run itself and its "
+          "error is shown as '-'). Boundary error: mean distance to the finest reference boundary.\n\n",
           "| quantity | reference |\n|---|---|\n" + "".join(f"| {q} | {ref[q]:.8g} |\n" for q in QUANTITIES)]
     for fam in fams:
         fam_rows = [r for r in rows if r["family"] == fam.name]
