@@ -237,9 +237,11 @@ def write_image_vti(path: str | Path, origin: Sequence[float], spacing: float, f
 class PVDCollection:
     """A ParaView ``.pvd`` collection: (time, file) entries, rewritten after each :meth:`add`."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, append: bool = False):
         self.path = Path(path)
         self.entries: list[tuple[float, str]] = []
+        if append and self.path.exists():  # continue a collection (a resumed run)
+            self.entries = [(t, f.relative_to(self.path.parent).as_posix()) for t, f in iter_pvd(self.path)]
 
     def add(self, t: float, file: str | Path) -> None:
         rel = Path(file).resolve().relative_to(self.path.resolve().parent)

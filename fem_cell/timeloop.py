@@ -74,7 +74,7 @@ class _Run:
         self.fields_dir = out_dir / "fields"
         self.fields_dir.mkdir(parents=True, exist_ok=True)
         self.csv = DiagnosticsWriter(out_dir / "diagnostics.csv", append=append)
-        self.boundary_pvd = PVDCollection(out_dir / "boundary.pvd")
+        self.boundary_pvd = PVDCollection(out_dir / "boundary.pvd", append=append)
         self.boundaries: list[tuple[float, np.ndarray]] = []
         self.last_row: dict[str, float] | None = None
         self.last_row_steps = 0

@@ -40,3 +40,15 @@ def test_diagnostics_header_fixed_by_first_row(tmp_path):
             w.write({"t": 1.0, "new": 1.0})
     d = read_diagnostics(tmp_path / "d.csv")
     assert d["mass"][0] == 3.0 and np.isnan(d["vx"][0])
+
+
+def test_pvd_collection_appends_on_resume(tmp_path):
+    from fem_cell.io import PVDCollection, iter_pvd
+
+    for k in range(2):
+        (tmp_path / f"f{k}.vtu").write_text("")
+    c = PVDCollection(tmp_path / "c.pvd")
+    c.add(0.0, tmp_path / "f0.vtu")
+    c2 = PVDCollection(tmp_path / "c.pvd", append=True)
+    c2.add(0.5, tmp_path / "f1.vtu")
+    assert [(t, f.name) for t, f in iter_pvd(tmp_path / "c.pvd")] == [(0.0, "f0.vtu"), (0.5, "f1.vtu")]

@@ -230,7 +230,11 @@ class FDStepper:
         out_dir = Path(out_dir)
         f = write_image_vti(out_dir / f"fd_{index:04d}.vti", (self.grid.x0, self.grid.y0), self.h,
                             {"psi": self.psi, "b": self.b, "grad_b": self._gradb, "V": self._V})
-        PVDCollection(out_dir / "fd.pvd").add(self.t, f)
+        # one collection per output folder, kept across calls (a new one each call listed only the last file)
+        pvd = getattr(self, "_pvd", None)
+        if pvd is None or pvd.path != out_dir / "fd.pvd":
+            pvd = self._pvd = PVDCollection(out_dir / "fd.pvd", append=index > 0)
+        pvd.add(self.t, f)
         return [f]
 
     def stage_times(self) -> dict[str, float]:

@@ -177,7 +177,10 @@ def _plot(path: Path, rows: list[dict], fams: list[Family], ref_name: str) -> No
     import matplotlib.pyplot as plt
 
     qs = (*QUANTITIES, "boundary")
-    fig, axes = plt.subplots(1, len(qs), figsize=(4 * len(qs), 3.8), constrained_layout=True)
+    fig, grid = plt.subplots(2, 3, figsize=(14, 8), constrained_layout=True)
+    axes = grid.ravel()
+    axes[-1].axis("off")
+    all_h = sorted({r["h"] for r in rows})
     for ax, q in zip(axes, qs):
         for fam in fams:
             fr = [r for r in rows if r["family"] == fam.name and r["status"] == "ok" and r[f"err_{q}"] > 0]
@@ -186,6 +189,8 @@ def _plot(path: Path, rows: list[dict], fams: list[Family], ref_name: str) -> No
         hs = np.array([1 / 80, 1 / 10])
         ax.loglog(hs, 0.5 * hs, "k:", lw=0.8, label="O(h)")
         ax.loglog(hs, 0.5 * hs**2, "k--", lw=0.8, label="O(h^2)")
+        ax.set_xticks(all_h, [f"1/{1 / h:.0f}" for h in all_h], fontsize=7)
+        ax.minorticks_off()
         ax.set_xlabel("h (scaled)")
         ax.set_ylabel(f"|error| in {q}" + (" (mean distance)" if q == "boundary" else ""))
         ax.set_title(q)
