@@ -62,3 +62,15 @@ def test_stability_quick_classifies_ftcs_by_its_limit(tmp_path):
     assert all(r["class"] != "blown up" for r in fd if r["factor"] <= 0.8), fd
     assert all(r["class"] == "blown up" for r in fd if r["factor"] >= 1.33), fd
     assert (tmp_path / "stability.png").exists()
+
+
+def test_longtime_quick_runs_all_shapes_and_the_fixed_point(tmp_path):
+    from fem_cell.studies import longtime
+
+    res = longtime(load_scene(), tmp_path, quick=True)
+    assert [r["shape"] for r in res["rows"]] == ["circle", "ellipse", "peanut", "petal"]
+    assert all(r["status"] == "ok" and r["t"] == pytest.approx(0.02) for r in res["rows"])
+    # the quick traveling domain (m = 40) against the converged fixed point of docs/traveling.md
+    # (area 0.4928692, P2 curved, residual 1e-11); fixed-point mode converges at order 2 in h
+    assert res["traveling"]["area"] == pytest.approx(0.4928692, rel=1e-3)
+    assert (tmp_path / "longtime.png").exists()

@@ -28,6 +28,8 @@ SHAPES = ("circle", "ellipse", "peanut", "petal")
 LONG_T = 2.0
 QUICK_T = 0.02
 SCENES = Path(__file__).resolve().parents[2] / "demos" / "scenes"
+#: Half-width of the FE moving window: the seed shapes reach at most 0.78 from their centre.
+WINDOW = 1.5
 
 
 def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None = None) -> dict[str, Any]:
@@ -45,9 +47,17 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
     for shape in SHAPES:
         base = load_scene(SCENES / f"{shape}.toml")
         s = base.with_changes(**{f"model.{k}": v for k, v in model.items()}, **{"time.T": T, "method.name": method})
-        coarse = s.with_changes(**{"grid.h": 0.2})  # snap the fitted extent to a multiple of 0.2
-        extent = fit_extent(coarse, T)
-        case = run_case(s, out / "runs", shape, {"grid.extent": extent, "output.every": T / 10})
+        if method == "fe":
+            # the FE solver supports a moving window: a 3 x 3 box around the cell, following it
+            cx = s.extent[0] + s.h * round((float(s.polygon[:, 0].mean()) - s.extent[0]) / s.h)
+            cy = s.extent[2] + s.h * round((float(s.polygon[:, 1].mean()) - s.extent[2]) / s.h)
+            extent = [round(v, 12) for v in (cx - WINDOW, cx + WINDOW, cy - WINDOW, cy + WINDOW)]
+            settings = {"grid.extent": extent, "grid.follow": True}
+        else:  # FD: no moving window; a grid fitted to the whole path
+            coarse = s.with_changes(**{"grid.h": 0.2})  # snap the fitted extent to a multiple of 0.2
+            extent = fit_extent(coarse, T)
+            settings = {"grid.extent": extent}
+        case = run_case(s, out / "runs", shape, {**settings, "output.every": T / 10})
         runs[shape] = out / "runs" / shape / "diagnostics.csv"
         rows.append({"shape": shape, "status": case.status, **{k: case.values.get(k, math.nan) for k in
                      ("t", "area", "perimeter", "vx", "vy")}, "wall_s": case.wall_s, "extent": str(extent)})
@@ -55,7 +65,9 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
     write_rows_csv(out / "longtime.csv", rows)
     _plot(out / "longtime.png", runs, trav, method)
     md = [f"# Long-time behaviour of the four seed shapes ({method.upper()})\n\n",
-          f"End time T = {T:g}; each grid fitted to the shape's path (front-speed bound times T plus a margin).\n\n",
+          f"End time T = {T:g} (area and perimeter flat after t ~ 1). "
+          + ("Grid: a 3 x 3 window around the cell that follows it (grid.follow), h = 1/30, mesh 0.05.\n\n"
+             if method == "fe" else "Grid fitted to the shape's path (front-speed bound times T plus a margin).\n\n"),
           markdown_table(rows, ["shape", "status", "t", "area", "perimeter", "vx", "vy", "wall_s"])]
     if trav:
         md.append(f"\nTraveling domain (fixed point): area {trav['area']:.5g}, perimeter {trav['perimeter']:.5g}, "

@@ -88,7 +88,8 @@ def stability(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[st
                         "time.T": T, "method.fe.curvature": c["variant"]}
         label = f"{c['method']}_{c['variant']}_h{1 / h:.0f}_f{c['factor']:g}"
         case = run_case(sized, out / "runs", label, settings)
-        rows.append({**c, "dt": settings["time.dt"], "T": T, "limit": limit, "status": case.status,
+        rows.append({**c, "dt": settings["time.dt"], "dt_eff": T / case.steps if case.steps else math.nan,
+                     "T": T, "limit": limit, "status": case.status,
                      "area": case.values.get("area", math.nan), "wall_s": case.wall_s, "message": case.message})
     # reference per (method, variant, h): the smallest-dt run that finished
     for r in rows:
@@ -102,7 +103,11 @@ def stability(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[st
     md = [f"# Stability map: {scene.source}\n\nSizing: {why}; FD runs last {FD_STEPS_AT_LIMIT} steps of "
           f"h^2/(4 b0).\n\nClassification: 'blown up' = the run stopped (SolverFailure); 'inaccurate' = area at T "
           f"off by more than {INACCURATE:.0%} from the smallest-dt run at the same h; else 'stable'.\n\n",
-          markdown_table(rows, ["method", "variant", "h", "factor", "dt", "limit", "class", "area", "wall_s"]),
+          "dt is the step asked for (time.dt); dt_eff = T/steps is the step taken: the FE stepper halves a step "
+          "that would break the level set's CFL or fail Newton, so an FE run never blows up from a too-large "
+          "request, it takes more steps.\n\n",
+          markdown_table(rows, ["method", "variant", "h", "factor", "dt", "dt_eff", "limit", "class", "area",
+                                "wall_s"]),
           "\n![stability](stability.png)\n"]
     (out / "stability.md").write_text("".join(md))
     return {"rows": rows, "sizing": why}
