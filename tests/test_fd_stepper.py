@@ -8,7 +8,7 @@ import pytest
 
 from fem_cell.errors import SceneError, SolverFailure
 from fem_cell.fd import load_stepper, make_stepper
-from fem_cell.scene import scene_from_dict
+from fem_cell.scene import load_scene, scene_from_dict
 
 B0 = 20.0
 
@@ -155,3 +155,30 @@ def test_level_set_failure_is_not_blamed_on_ftcs():
     st.psi[40, 20] = np.nan  # a level set gone bad (e.g. a violated advective CFL)
     with pytest.raises(SolverFailure, match="the level set blew up"):
         run_steps(st, dt, 3)
+
+
+def test_balance_identities_converge():
+    """dA/dt = A P - 2 pi C2 - int |grad b| ds and the b-mass identity hold in the limit h -> 0.
+
+    The residuals (fem_cell.model.area_rate / mass_rate against centroid-free differences of the
+    sub-cell area and the smoothed-Heaviside mass) are first order at best, through the paper's
+    forward-difference |grad b|. Measured (circle, T = 0.02, h = 1/10, 1/20, 1/40):
+    area 0.123, 0.080, 0.045 (order 0.73); mass 6.04, 3.19, 1.65 (order 0.94).
+    """
+    from fem_cell.io import read_diagnostics
+    from fem_cell.studies.common import lsq_rate
+    from fem_cell.timeloop import run
+    import tempfile
+
+    hs, ea, em = [1 / 10, 1 / 20, 1 / 40], [], []
+    for h in hs:
+        s = load_scene(None, [f"grid.h={h}", "method.name=fd", "time.T=0.02", "grid.extent=[-1.0,1.4,-1.0,1.0]",
+                              "output.fields=false", "output.plots=false"])
+        with tempfile.TemporaryDirectory() as d:
+            run(s, make_stepper(s), d, progress=False)
+            diag = read_diagnostics(f"{d}/diagnostics.csv")
+        ea.append(np.abs(diag["area_balance"][1:]).max())
+        em.append(np.abs(diag["mass_balance"][1:]).max())
+    ra, rm = lsq_rate(hs, ea), lsq_rate(hs, em)
+    assert ra >= 0.73 - 0.2 and ea[-1] < 0.06, (ra, ea)
+    assert rm >= 0.94 - 0.2 and em[-1] < 2.0, (rm, em)

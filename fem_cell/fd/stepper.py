@@ -40,10 +40,12 @@ from ..levelset.geometry import (
     centroid_psi_weighted,
     perimeter_contour,
     perimeter_div_n,
+    smoothed_delta,
+    smoothed_heaviside,
 )
 from ..levelset.grid import Grid
 from ..levelset.reinit import reinitialize
-from ..model import normal_speed
+from ..model import area_rate, mass_rate, normal_speed
 from ..scene import Scene
 from .geometry_pass import paper_geometry
 from .ftcs import ftcs_step, stable_dt_limit
@@ -212,8 +214,42 @@ class FDStepper:
                                                           self.params.b0)
         d["bmax_excess"] = (bmax - self.params.b0) / self.params.b0
         self._bmax = -math.inf
+        d.update(self._balances(d["area_subcell"], d["perimeter_contour"]))
         self._times["diagnostics"] += time.perf_counter() - t0
         return d
+
+    def _balances(self, area: float, perimeter: float) -> dict[str, float | None]:
+        """Residuals of the two exact identities (issue 5), between this call and the previous one.
+
+        ``flux_integral`` = integral of |grad b| ds and ``mass`` = integral of
+        b dx on the grid with the smoothed delta/Heaviside of width 1.5 h
+        (b = b0 outside the cell). With the rates averaged over the interval
+        (trapezoid rule, second order in the interval length)::
+
+            area_balance = dA/dt - area_rate(P, flux)
+            mass_balance = dM/dt - mass_rate(flux, dA/dt, M)
+
+        They vanish as h -> 0 at the order of the FD flux (first, forward
+        differences); ``tests/test_fd_stepper.py`` asserts that.
+        """
+        psi, h, p = self.psi, self.h, self.params
+        eps = 1.5 * h
+        gx, gy = np.gradient(psi, h)
+        flux = float((self._gradb * smoothed_delta(psi, eps) * np.hypot(gx, gy)).sum() * h * h)
+        b = np.where(psi < 0.0, self.b, p.b0)
+        mass = float((b * (1.0 - smoothed_heaviside(psi, eps))).sum() * h * h)
+        now = (self.t, area, mass, perimeter, flux)
+        prev, self._balance_prev = getattr(self, "_balance_prev", None), now
+        out: dict[str, float | None] = {"flux_integral": flux, "mass": mass, "area_balance": None,
+                                        "mass_balance": None}
+        if prev is None or self.t <= prev[0]:
+            return out
+        dt = self.t - prev[0]
+        dA, dM = (area - prev[1]) / dt, (mass - prev[2]) / dt
+        rate_A = 0.5 * (area_rate(p, perimeter, flux) + area_rate(p, prev[3], prev[4]))
+        rate_M = 0.5 * (mass_rate(p, flux, dA, mass) + mass_rate(p, prev[4], dA, prev[2]))
+        out["area_balance"], out["mass_balance"] = dA - rate_A, dM - rate_M
+        return out
 
     def boundary(self) -> NDArray[np.float64]:
         """The outer zero contour of psi, ``(N, 2)``, counter-clockwise."""
