@@ -25,6 +25,7 @@ __all__ = [
     "lsq_rate",
     "contour_distance",
     "fit_extent",
+    "window_extent",
     "write_rows_csv",
     "markdown_table",
     "QUANTITIES",
@@ -184,6 +185,15 @@ def fit_extent(scene: Scene, T: float, margin: float = 0.25) -> list[float]:
     snap = [x0 + h * math.floor((box[0] - x0) / h), x0 + h * math.ceil((box[1] - x0) / h),
             y0 + h * math.floor((box[2] - y0) / h), y0 + h * math.ceil((box[3] - y0) / h)]
     return [round(v, 12) for v in snap]
+
+
+def window_extent(scene: Scene, half: float = 1.5) -> list[float]:
+    """A ``2 half`` square around the initial cell, on the scene's grid lines, for ``grid.follow = true``."""
+    x0, _, y0, _ = scene.extent
+    h = scene.h
+    cx = x0 + h * round((float(scene.polygon[:, 0].mean()) - x0) / h)
+    cy = y0 + h * round((float(scene.polygon[:, 1].mean()) - y0) / h)
+    return [round(v, 12) for v in (cx - half, cx + half, cy - half, cy + half)]
 
 
 def write_rows_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:

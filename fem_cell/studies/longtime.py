@@ -16,7 +16,7 @@ from typing import Any
 
 from ..io import read_diagnostics
 from ..scene import load_scene
-from .common import fit_extent, markdown_table, run_case, write_rows_csv
+from .common import fit_extent, markdown_table, run_case, window_extent, write_rows_csv
 from .convergence import _fe_available
 
 __all__ = ["longtime", "SHAPES", "LONG_T"]
@@ -49,9 +49,7 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
         s = base.with_changes(**{f"model.{k}": v for k, v in model.items()}, **{"time.T": T, "method.name": method})
         if method == "fe":
             # the FE solver supports a moving window: a 3 x 3 box around the cell, following it
-            cx = s.extent[0] + s.h * round((float(s.polygon[:, 0].mean()) - s.extent[0]) / s.h)
-            cy = s.extent[2] + s.h * round((float(s.polygon[:, 1].mean()) - s.extent[2]) / s.h)
-            extent = [round(v, 12) for v in (cx - WINDOW, cx + WINDOW, cy - WINDOW, cy + WINDOW)]
+            extent = window_extent(s, WINDOW)
             settings = {"grid.extent": extent, "grid.follow": True}
         else:  # FD: no moving window; a grid fitted to the whole path
             coarse = s.with_changes(**{"grid.h": 0.2})  # snap the fitted extent to a multiple of 0.2

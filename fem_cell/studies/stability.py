@@ -12,7 +12,7 @@ Every run is classified automatically:
 Limits drawn: FD diffusion h^2/(4 b0) (FTCS on b, the paper's bound), the
 explicit curvature bound h^2/(4 C2) and the advective CFL h/max|V|. The FD
 runs are short (a few hundred steps at the limit is enough for an unstable
-mode to grow from round-off to blow-up); the FE runs go to a fixed short T.
+mode to grow from round-off to blow-up); the FE runs go to T = 0.2 in a window that follows the cell.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..scene import Scene
-from .common import markdown_table, run_case, write_rows_csv
+from .common import markdown_table, run_case, window_extent, write_rows_csv
 from .convergence import _fe_available, study_scene
 
 __all__ = ["stability", "classify", "INACCURATE"]
@@ -34,6 +34,9 @@ INACCURATE = 0.02
 #: Steps of the FD limit h^2/(4 b0) that an FD run lasts: enough for an unstable mode to grow
 #: from round-off (amplification > 1.1 per step at 1.1x the limit) to the blow-up test.
 FD_STEPS_AT_LIMIT = 600
+#: FE runs: end time (40 steps of the CFL step at h = 1/20, 2560 of the smallest dt at h = 1/40) and mesh size
+#: (the grid h is what the curvature limit is about; the b mesh is kept at the default size).
+FE_T, FE_T_QUICK, FE_MESH = 0.2, 0.05, 0.05
 #: Rough bound of |V_n| used for the CFL line (front speed 2 beta/s0^2 + curvature of a cell of radius ~0.5).
 V_BOUND = 6.0
 
@@ -54,7 +57,7 @@ def _grid(quick: bool, fe: bool) -> list[dict[str, Any]]:
     cases = [{"method": "fd", "h": h, "factor": f, "variant": "FTCS"} for h in fd_h for f in fd_f]
     if fe:
         fe_h = [1 / 10] if quick else [1 / 20, 1 / 40]
-        fe_f = [0.5, 4.0] if quick else [0.25, 1.0, 4.0, 16.0, 64.0]
+        fe_f = [0.5, 8.0] if quick else [0.5, 2.0, 8.0, 32.0, 128.0]
         for variant in ("semi-implicit", "explicit"):
             cases += [{"method": "fe", "h": h, "factor": f, "variant": variant} for h in fe_h for f in fe_f]
     return cases
@@ -83,9 +86,12 @@ def stability(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[st
         else:
             limit = h**2 / (4 * C2)
             dt = c["factor"] * limit
-            T = sized.T / 2
-            settings = {"method.name": "fe", "grid.h": h, "method.fe.mesh_size": h, "time.dt": min(dt, T),
-                        "time.T": T, "method.fe.curvature": c["variant"]}
+            T = FE_T_QUICK if quick else FE_T
+            # a window following the cell, so the run can last long enough for an unstable mode to grow
+            settings = {"method.name": "fe", "grid.h": h, "method.fe.mesh_size": FE_MESH, "time.dt": min(dt, T),
+                        "time.T": T, "method.fe.curvature": c["variant"], "grid.follow": True,
+                        "grid.extent": window_extent(sized.with_changes(**{"grid.h": h}), 1.5),
+                        "output.every": T / 4}
         label = f"{c['method']}_{c['variant']}_h{1 / h:.0f}_f{c['factor']:g}"
         case = run_case(sized, out / "runs", label, settings)
         rows.append({**c, "dt": settings["time.dt"], "dt_eff": T / case.steps if case.steps else math.nan,
@@ -130,13 +136,17 @@ def _plot(path: Path, rows: list[dict], b0: float, C2: float) -> None:
         ax.scatter(r["h"] * off, r["dt"], marker=m, s=60, facecolors=face, edgecolors=col,
                    label=f"{r['method'].upper()} {r['variant']}: {r['class']}" if key not in seen else None)
         seen.add(key)
+        if r["method"] == "fe" and math.isfinite(r.get("dt_eff", math.nan)) and r["dt_eff"] < 0.99 * r["dt"]:
+            # the FE stepper took smaller steps than asked (CFL halving): draw where it actually ran
+            ax.plot([r["h"] * off] * 2, [r["dt"], r["dt_eff"]], color=col, lw=0.6, alpha=0.6)
+            ax.scatter(r["h"] * off, r["dt_eff"], marker=".", s=25, color=col)
     h = np.geomspace(min(r["h"] for r in rows) / 1.3, max(r["h"] for r in rows) * 1.3, 50)
     ax.loglog(h, h**2 / (4 * b0), "k-", label="h^2/(4 b0): FTCS diffusion limit")
     ax.loglog(h, h**2 / (4 * C2), "k--", label="h^2/(4 C2): explicit curvature limit")
     ax.loglog(h, h / V_BOUND, "k:", label=f"h/{V_BOUND:g}: advective CFL (|V| <= {V_BOUND:g})")
     ax.set_xlabel("grid spacing h (scaled)")
     ax.set_ylabel("time step dt (scaled)")
-    ax.set_title("stability map (filled: FD, open: FE)")
+    ax.set_title("stability map (filled: FD, open: FE; dots: the FE step actually taken)")
     ax.legend(fontsize=7, loc="upper left")
     fig.savefig(path, dpi=110)
     plt.close(fig)
