@@ -234,7 +234,8 @@ def run(scene: Scene, stepper: Stepper, out_dir: str | Path, *, progress: bool |
         ck = r.checkpoint
         how = (f"; outputs up to t = {r.last_row['t'] if r.last_row else 0:.6g} are in {out}/"
                + (f"; resume from the checkpoint at t = {ck[0]:.6g} with "
-                  f"`fem-cell run {scene.source} --resume {out}`" if ck and hasattr(stepper, "load_state") else ""))
+                  f"`fem-cell run {out}/scene.toml --resume {out}` (add --set KEY=VALUE to change, e.g., time.dt)"
+                  if ck and hasattr(stepper, "load_state") else ""))
         msg = ("interrupted" if interrupted else str(exc)) + how
         r.summary("interrupted" if interrupted else "failed", msg)
         r.plots()
