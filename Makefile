@@ -7,7 +7,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-slow bench clean
+.PHONY: setup demo test test-slow bench studies clean
 
 setup:
 	@bash .ci/setup.sh
@@ -26,6 +26,14 @@ test-slow: setup
 
 bench: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+# The four studies at their default size (about 20 minutes on 2 cores); results in docs/studies/.
+STUDY_SCENE ?= demos/scenes/circle.toml
+studies: setup
+	@for s in convergence work-precision stability long-time; do \
+	    echo "== fem-cell study $$s $(STUDY_SCENE)"; \
+	    /usr/bin/time -f "   $$s: %e s" $(BIN)/fem-cell study $$s $(STUDY_SCENE) --out docs/studies/$$s || exit 1; \
+	done
 
 clean:
 	rm -rf build out_* .pytest_cache
