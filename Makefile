@@ -32,7 +32,8 @@ STUDY_SCENE ?= demos/scenes/circle.toml
 studies: setup
 	@for s in convergence work-precision stability long-time; do \
 	    echo "== fem-cell study $$s $(STUDY_SCENE)"; \
-	    /usr/bin/time -f "   $$s: %e s" $(BIN)/fem-cell study $$s $(STUDY_SCENE) --out docs/studies/$$s || exit 1; \
+	    t0=$$(date +%s); $(BIN)/fem-cell study $$s $(STUDY_SCENE) --out docs/studies/$$s || exit 1; \
+	    echo "   $$s: $$(( $$(date +%s) - t0 )) s"; \
 	done
 
 clean:
