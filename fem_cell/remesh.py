@@ -205,6 +205,7 @@ def mesh_polygon(
     size: float,
     order: int = 1,
     algorithm: int = 6,
+    smoothing: int = 1,
 ) -> CellMesh:
     """Triangle mesh of the region inside a closed polygon.
 
@@ -220,6 +221,12 @@ def mesh_polygon(
         nodes lie on the spline (curved boundary, for P2).
     algorithm : int
         gmsh ``Mesh.Algorithm`` (6 = Frontal-Delaunay).
+    smoothing : int
+        gmsh ``Mesh.Smoothing`` passes (default 1, gmsh's default). 0 saves
+        about a third of ``generate`` (1.5 of 4.3 ms at 500 triangles) with
+        minimum angles still above 30 degrees, but the pointwise flux of P2
+        on curved meshes then converged at rate 1.76 instead of 2 (the disk
+        at rest, h = 0.1 ... 0.0125), so the stepper keeps the pass.
 
     Returns
     -------
@@ -247,17 +254,20 @@ def mesh_polygon(
         gmsh.model.addPhysicalGroup(2, [surf], 1)
         gmsh.option.setNumber("Mesh.Algorithm", algorithm)
         gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)
+        gmsh.option.setNumber("Mesh.Smoothing", int(smoothing))
         gmsh.model.mesh.generate(2)
         if order == 2:
             gmsh.model.mesh.setOrder(2)
         tags, coords, _ = gmsh.model.mesh.getNodes()
         etype = 9 if order == 2 else 2
         _, enodes = gmsh.model.mesh.getElementsByType(etype, surf)
-        # The boundary, in loop order: point nodes, and mid nodes of each line.
+        # The boundary mid nodes of each line, in loop order (only the curved mesh moves them; one API call
+        # per line, about 1 ms per remesh, so not for straight meshes).
         lnodes = []
-        for lt in ltags:
-            _, ln = gmsh.model.mesh.getElementsByType(8 if order == 2 else 1, lt)
-            lnodes.append(ln)
+        if order == 2:
+            for lt in ltags:
+                _, ln = gmsh.model.mesh.getElementsByType(8, lt)
+                lnodes.append(ln)
     finally:
         gmsh.model.remove()
     nn = 6 if order == 2 else 3
@@ -265,9 +275,9 @@ def mesh_polygon(
     index = np.empty(int(tags.max()) + 1, dtype=np.int64)
     index[tags.astype(np.int64)] = np.arange(len(tags))
     cells = index[enodes.astype(np.int64)].reshape(-1, nn)
-    lines = np.array([index[ln.astype(np.int64)] for ln in lnodes])  # (m, 2 or 3)
     if order == 2:
         # Move boundary mid-edge nodes onto the spline (the curved boundary).
+        lines = np.array([index[ln.astype(np.int64)] for ln in lnodes])  # (m, 3)
         x = x.copy()
         x[lines[:, 2]] = rb.midpoints
         mid = rb.midpoints
