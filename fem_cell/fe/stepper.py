@@ -85,9 +85,15 @@ def boundary_geometry(psi: NDArray[np.float64], grid: Grid, points: NDArray[np.f
     order for a smooth psi (tested in ``tests/test_fe_stepper.py``), and the
     same grid formulas as the FD reference.
     """
-    nx_, ny_ = normals(psi, grid)
-    kap = curvature(psi, grid)
     coords = np.vstack([(points[:, 0] - grid.x0) / grid.h, (points[:, 1] - grid.y0) / grid.h])
+    # Only the block of nodes around the points (plus 2 for the 3x3 stencils): the same values at the nodes
+    # the interpolation reads as on the whole grid, at a fraction of the cost (the cell covers ~5% of it).
+    lo = np.maximum(np.floor(coords.min(axis=1)).astype(int) - 2, 0)
+    hi = np.minimum(np.floor(coords.max(axis=1)).astype(int) + 4, grid.shape)
+    block = psi[lo[0]:hi[0], lo[1]:hi[1]]
+    coords -= lo[:, None]
+    nx_, ny_ = normals(block, grid.h)
+    kap = curvature(block, grid.h)
     ax = map_coordinates(nx_, coords, order=1, mode="nearest")
     ay = map_coordinates(ny_, coords, order=1, mode="nearest")
     k = map_coordinates(kap, coords, order=1, mode="nearest")
