@@ -13,7 +13,7 @@ with ``b = b0`` on the boundary and ``f = params.diffusion_factor``.
 ``b1, b2`` are the previous time levels, transferred from the previous mesh
 by :meth:`ActinSolver.set_mesh` (points outside the old mesh get ``b0``).
 
-Newton: Jacobian by ``ufl.derivative``, MUMPS LU, the update with homogeneous
+Newton: Jacobian by ``ufl.derivative``, PETSc's own sparse LU (nested dissection), the update with homogeneous
 Dirichlet rows, converged when ``max|db| <= rtol max|b|`` (or the residual
 is below ``atol``); the divergence is reported, not hidden.
 """
@@ -136,7 +136,10 @@ class ActinSolver:
         self._ksp.setType("preonly")
         pc = self._ksp.getPC()
         pc.setType("lu")
-        pc.setFactorSolverType("mumps")
+        # PETSc's own LU: for these small serial systems (150-3000 dofs, a new sparsity every step) MUMPS's
+        # analysis and setup cost more than the factorisation (Newton 3.6 -> 2.2 ms per step at 600 cells).
+        pc.setFactorSolverType("petsc")
+        pc.setFactorOrdering("nd")
 
     # -- mesh -----------------------------------------------------------------
     def set_mesh(self, cell_mesh: CellMesh, initial: float | None = None) -> TransferInfo | None:
