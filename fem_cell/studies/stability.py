@@ -126,10 +126,11 @@ def _plot(path: Path, rows: list[dict], b0: float, C2: float) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 6), constrained_layout=True)
-    style = {"stable": ("o", "tab:green"), "inaccurate": ("s", "tab:orange"), "blown up": ("X", "tab:red")}
+    colour = {"stable": "tab:green", "inaccurate": "tab:orange", "blown up": "tab:red"}
+    marker = {"FTCS": "o", "semi-implicit": "s", "explicit": "^"}
     seen = set()
     for r in rows:
-        m, col = style[r["class"]]
+        m, col = marker[r["variant"]], colour[r["class"]]
         face = col if r["method"] == "fd" else "none"
         off = {"FTCS": 1.0, "semi-implicit": 1.06, "explicit": 0.94}[r["variant"]]
         key = (r["class"], r["method"], r["variant"])
@@ -146,7 +147,7 @@ def _plot(path: Path, rows: list[dict], b0: float, C2: float) -> None:
     ax.loglog(h, h / V_BOUND, "k:", label=f"h/{V_BOUND:g}: advective CFL (|V| <= {V_BOUND:g})")
     ax.set_xlabel("grid spacing h (scaled)")
     ax.set_ylabel("time step dt (scaled)")
-    ax.set_title("stability map (filled: FD, open: FE; dots: the FE step actually taken)")
+    ax.set_title("stability map (colour: outcome; dots: the FE step actually taken)")
     ax.legend(fontsize=7, loc="upper left")
     fig.savefig(path, dpi=110)
     plt.close(fig)
