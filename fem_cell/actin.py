@@ -137,7 +137,7 @@ class ActinSolver:
         pc = self._ksp.getPC()
         pc.setType("lu")
         # PETSc's own LU: for these small serial systems (150-3000 dofs, a new sparsity every step) MUMPS's
-        # analysis and setup cost more than the factorisation (Newton 3.6 -> 2.2 ms per step at 600 cells).
+        # analysis and setup cost more than the factorisation (Newton 3.3 -> 1.6 ms per step at 585 cells).
         pc.setFactorSolverType("petsc")
         pc.setFactorOrdering("nd")
 
