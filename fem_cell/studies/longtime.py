@@ -16,7 +16,7 @@ from typing import Any
 
 from ..io import read_diagnostics
 from ..scene import load_scene
-from .common import fit_extent, markdown_table, run_case, window_extent, write_rows_csv
+from .common import ACCURATE_COLUMNS, fit_extent, markdown_table, run_case, window_extent, write_rows_csv
 from .convergence import _fe_available
 
 __all__ = ["longtime", "SHAPES", "LONG_T"]
@@ -57,8 +57,17 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
             settings = {"grid.extent": extent}
         case = run_case(s, out / "runs", shape, {**settings, "output.every": T / 10})
         runs[shape] = out / "runs" / shape / "diagnostics.csv"
-        rows.append({"shape": shape, "status": case.status, **{k: case.values.get(k, math.nan) for k in
-                     ("t", "area", "perimeter", "vx", "vy")}, "wall_s": case.wall_s, "extent": str(extent)})
+        row = {"shape": shape, "status": case.status, **{k: case.values.get(k, math.nan) for k in
+               ("t", "area", "perimeter", "vx", "vy")}, "wall_s": case.wall_s, "extent": str(extent)}
+        if runs[shape].exists():  # the settled state: means over the second half (t >= T/2)
+            d = read_diagnostics(runs[shape])
+            late = d["t"] >= T / 2
+            cols = ACCURATE_COLUMNS[method]
+            row["mean_area"] = float(d[cols["area"]][late].mean())
+            row["mean_perimeter"] = float(d[cols["perimeter"]][late].mean())
+            tl, xl = d["t"][late], d[cols["xc"]][late]
+            row["mean_vx"] = float((xl[-1] - xl[0]) / (tl[-1] - tl[0])) if late.sum() > 1 else math.nan
+        rows.append(row)
     trav = _traveling(scene, out, quick)
     write_rows_csv(out / "longtime.csv", rows)
     _plot(out / "longtime.png", runs, trav, method)
@@ -66,10 +75,17 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
           f"End time T = {T:g} (area and perimeter flat after t ~ 1). "
           + ("Grid: a 3 x 3 window around the cell that follows it (grid.follow), h = 1/30, mesh 0.05.\n\n"
              if method == "fe" else "Grid fitted to the shape's path (front-speed bound times T plus a margin).\n\n"),
-          markdown_table(rows, ["shape", "status", "t", "area", "perimeter", "vx", "vy", "wall_s"])]
+          "Columns 'mean_*': the settled state, averages over t >= T/2 (mean_vx: the centroid's displacement over "
+          "that window divided by its length); the others are the values at T.\n\n",
+          markdown_table(rows, ["shape", "status", "t", "area", "perimeter", "vx", "vy", "mean_area",
+                                "mean_perimeter", "mean_vx", "wall_s"])]
     if trav:
         md.append(f"\nTraveling domain (fixed point): area {trav['area']:.5g}, perimeter {trav['perimeter']:.5g}, "
-                  f"k {trav['k']:.5g}.\n")
+                  f"k {trav['k']:.5g}. Settled state against it (relative):\n\n")
+        for r in rows:
+            if "mean_area" in r:
+                md.append(f"- {r['shape']}: area {r['mean_area'] / trav['area'] - 1:+.2%}, perimeter "
+                          f"{r['mean_perimeter'] / trav['perimeter'] - 1:+.2%}, speed {r['mean_vx'] / trav['k'] - 1:+.2%}\n")
     md.append("\n![long-time](longtime.png)\n")
     (out / "longtime.md").write_text("".join(md))
     return {"rows": rows, "traveling": trav}
