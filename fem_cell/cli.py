@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import logging
 import sys
 from pathlib import Path
@@ -40,21 +39,8 @@ def _scene(args: argparse.Namespace, extra: list[str] | None = None):
 
 
 def _solver_module(method: str):
-    mod = _load_solver(method)
-    if mod is None:
-        available = [m for m in SOLVERS if _load_solver(m) is not None]
-        raise SceneError(f"method.name = {method!r}: the {method.upper()} solver is not available in this "
-                         f"version of fem_cell; available: {', '.join(available) or 'none'}")
-    return mod
-
-
-def _load_solver(method: str):
-    """The solver module, or None while it is not there (or has no ``make_stepper`` yet)."""
-    name = SOLVERS[method]
-    if importlib.util.find_spec(name) is None:
-        return None
-    mod = importlib.import_module(name)
-    return mod if hasattr(mod, "make_stepper") else None
+    """The solver module (``make_stepper(scene)``, ``load_stepper(scene, checkpoint)``) of a method."""
+    return importlib.import_module(SOLVERS[method])
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -96,28 +82,18 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_traveling(args: argparse.Namespace) -> int:
-    try:
-        trav = importlib.import_module("fem_cell.traveling")
-    except ModuleNotFoundError as exc:
-        if exc.name and exc.name.startswith("fem_cell.traveling"):
-            raise SceneError("fem-cell traveling: the traveling-domain solver is not available in this version") \
-                from None
-        raise
+    from .traveling import run_traveling
+
     scene = _scene(args)
     out = Path(args.out or "out_traveling")
-    res = trav.run_traveling(scene, mode=args.mode, out_dir=out)
+    res = run_traveling(scene, mode=args.mode, out_dir=out)
     print(f"traveling domain ({args.mode}): s0 = {res.s0:.6g}, k = {res.k:.6g}, area = {res.area:.6g} -> {out}/")
     return 0
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    try:
-        studies = importlib.import_module("fem_cell.studies")
-    except ModuleNotFoundError as exc:
-        if exc.name and exc.name.startswith("fem_cell.studies"):
-            raise SceneError("fem-cell study: the studies are not available in this version") from None
-        raise
-    names = getattr(studies, "STUDIES", {})
+    from .studies import STUDIES as names
+
     if args.name not in names:
         raise SceneError(f"fem-cell study: unknown study {args.name!r}; available: {', '.join(names) or 'none'}")
     scene = _scene(args)
