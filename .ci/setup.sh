@@ -18,7 +18,7 @@ if [ -n "$missing" ]; then
     echo "setup: installing Debian packages:$missing"
     SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
     $SUDO apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing
 fi
 
 if [ ! -x "$VENV/bin/python" ]; then
