@@ -76,6 +76,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"done: t = {summary['t']:.6g}, area = {summary['area']:.6g}, perimeter = {summary['perimeter']:.6g}, "
           f"vx = {summary['vx']:.6g}, vy = {summary['vy']:.3g} ({summary['steps']} steps, "
           f"{summary['wall_time_s']:.1f} s)")
+    stages = summary.get("stage_times_s") or {}
+    total = sum(stages.values())
+    if total > 0:
+        print("time per stage:  " + "  ".join(f"{k} {v:.2f} s ({100 * v / total:.0f}%)"
+                                             for k, v in sorted(stages.items(), key=lambda kv: -kv[1]) if v > 0))
     print(f"outputs: {out}/diagnostics.csv, {out}/summary.json, {out}/fields/ (open {out}/*.pvd in ParaView)"
           + (f", plot {summary['png']}" if summary.get("png") else ""))
     return 0
