@@ -99,8 +99,10 @@ def _rhs(psi, psi0, S, D, iface, active, h, g, out):  # pragma: no cover - compi
 
 
 @njit(cache=True)
-def _iterate(psi0, h, band, iterations, cfl):  # pragma: no cover - compiled
+def _iterate(psi0, h, band, iterations, cfl, subcell):  # pragma: no cover - compiled
     S, D, iface, active = _setup(psi0, h, band)
+    if not subcell:  # plain Sussman-Smereka-Osher: no interface nodes held by the Russo-Smereka term
+        iface[:, :] = False
     psi = psi0.copy()
     g = np.empty_like(psi)
     l0 = np.empty_like(psi)
@@ -174,9 +176,9 @@ def reinitialize(
     if subcell is True or subcell == "second-order":
         out = _iterate_dmg(*args)
     elif subcell == "rs":
-        out = _iterate(*args)
+        out = _iterate(*args, True)
     elif subcell is False:
-        out = _iterate_plain(*args)
+        out = _iterate(*args, False)
     else:
         raise ValueError(f"subcell must be True, 'second-order', 'rs' or False, got {subcell!r}")
     if preserve_area:
@@ -198,23 +200,6 @@ def _restore_area(psi_in: NDArray[np.float64], psi: NDArray[np.float64], h: floa
         shift = (area_subcell(psi, h) - target) / per
         psi = psi + shift
         _log.debug("reinitialize: area-preserving shift %.3e (%.2e h)", shift, shift / h)
-    return psi
-
-
-@njit(cache=True)
-def _iterate_plain(psi0, h, band, iterations, cfl):  # pragma: no cover - compiled
-    S, D, iface, active = _setup(psi0, h, band)
-    iface[:, :] = False
-    psi = psi0.copy()
-    g = np.empty_like(psi)
-    l0 = np.empty_like(psi)
-    l1 = np.empty_like(psi)
-    dtau = cfl * h
-    for _ in range(iterations):
-        _rhs(psi, psi0, S, D, iface, active, h, g, l0)
-        star = psi + dtau * l0
-        _rhs(star, psi0, S, D, iface, active, h, g, l1)
-        psi += 0.5 * dtau * (l0 + l1)
     return psi
 
 
