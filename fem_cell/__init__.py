@@ -6,7 +6,7 @@ Pipeline modules (each readable alone):
 * :mod:`fem_cell.shapes`  -- the paper's initial shapes and polygon files
 * :mod:`fem_cell.scene`   -- TOML scene files, validated
 * :mod:`fem_cell.levelset` -- the level set on the background grid (distance, ENO, reinit, geometry, contours)
-* :mod:`fem_cell.fenics`  -- the one adapter to DOLFINx's changing API
+* :mod:`fem_cell.fe`      -- the FE pipeline (gmsh meshing, DOLFINx Newton for b, boundary flux, the DOLFINx adapter)
 * :mod:`fem_cell.io`      -- diagnostics, summaries, field writers
 * :mod:`fem_cell.cli`     -- the ``fem-cell`` command
 """

@@ -12,7 +12,7 @@ Imported first by ``fem_cell/__init__.py``:
 
 VTK (pyvista) must be imported before DOLFINx when both are used in one
 process: the other order made every render abort with ``std::bad_alloc``.
-:func:`fem_cell.fenics.import_dolfinx` takes care of that order.
+:func:`fem_cell.fe.dolfinx_compat.import_dolfinx` takes care of that order.
 """
 
 from __future__ import annotations

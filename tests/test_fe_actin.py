@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from fem_cell.actin import ActinSolver, solve_steady
+from fem_cell.fe.actin import ActinSolver, solve_steady
 from fem_cell.fe.exact import circle
 from fem_cell.fe.verify import STEADY_HS, moving_disk_errors, observed_rate, steady_disk_errors
 from fem_cell.model import ModelParams
-from fem_cell.remesh import mesh_polygon
+from fem_cell.fe.meshing import mesh_polygon
 
 
 def _rate(rows, field):
@@ -157,7 +157,7 @@ def test_advection_term_carries_depletion_to_the_rear(disk_mesh):
     import ufl
     from dolfinx import fem
 
-    from fem_cell import fenics
+    from fem_cell.fe import dolfinx_compat as compat
 
     p = ModelParams()
 
@@ -166,7 +166,7 @@ def test_advection_term_carries_depletion_to_the_rear(disk_mesh):
         assert info.converged, info
         x = ufl.SpatialCoordinate(disk_mesh.mesh)
         d = p.b0 - b
-        return fem.assemble_scalar(fenics.form(d * x[0] * ufl.dx)) / fem.assemble_scalar(fenics.form(d * ufl.dx))
+        return fem.assemble_scalar(compat.form(d * x[0] * ufl.dx)) / fem.assemble_scalar(compat.form(d * ufl.dx))
 
     assert abs(deficit_centroid(0.0)) < 2e-3
     cp, cm = deficit_centroid(20.0), deficit_centroid(-20.0)

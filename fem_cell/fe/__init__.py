@@ -1,6 +1,10 @@
-"""The finite-element moving-boundary solver (issue 5): ``fem-cell run SCENE --method fe``.
+"""The finite-element moving-boundary solver: ``fem-cell run SCENE --method fe``.
 
 * :mod:`fem_cell.fe.stepper` -- :class:`FEStepper`, one remesh + Newton + level-set step (a ``timeloop.Stepper``)
+* :mod:`fem_cell.fe.meshing` -- boundary polygon -> gmsh mesh -> DOLFINx mesh
+* :mod:`fem_cell.fe.actin`   -- the Newton solve for b (transient and moving-frame steady)
+* :mod:`fem_cell.fe.flux`    -- |grad b| on the boundary (variationally consistent residual flux)
+* :mod:`fem_cell.fe.dolfinx_compat` -- the one adapter to DOLFINx's API across versions
 * :mod:`fem_cell.fe.output`  -- b on its moving mesh for ParaView
 * :mod:`fem_cell.fe.exact`   -- exact and reference solutions used to verify it
 * :mod:`fem_cell.fe.verify`  -- the convergence studies of ``docs/fe_solver.md``

@@ -8,7 +8,7 @@ from typing import Any
 import meshio
 import numpy as np
 
-from .. import fenics
+from . import dolfinx_compat as compat
 
 __all__ = ["write_function_vtu"]
 
@@ -19,11 +19,11 @@ _VTK_TO_MESHIO = {5: "triangle", 22: "triangle6", 69: "triangle6"}
 def write_function_vtu(path: str | Path, u: Any, name: str | None = None) -> Path:
     """Write a scalar Lagrange function (P1 or P2) on its mesh as a VTK ``.vtu``.
 
-    The nodes are the dofs (``fenics.vtk_mesh`` of the function space), so
+    The nodes are the dofs (``compat.vtk_mesh`` of the function space), so
     P2 fields are written as quadratic triangles.
     """
     path = Path(path)
-    topo, types, x = fenics.vtk_mesh(u.function_space)
+    topo, types, x = compat.vtk_mesh(u.function_space)
     vtk_type = int(types[0])
     if vtk_type not in _VTK_TO_MESHIO:
         raise ValueError(f"write_function_vtu: unsupported VTK cell type {vtk_type}")

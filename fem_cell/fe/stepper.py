@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import map_coordinates
 
-from ..actin import ActinSolver
+from .actin import ActinSolver
 from ..errors import SceneError, SolverFailure
 from ..levelset.advect import advect_normal
 from ..levelset.contour import contour_set
@@ -54,7 +54,7 @@ from ..levelset.grid import Grid
 from ..levelset.reinit import reinitialize
 from ..levelset.window import recenter
 from ..model import area_rate, mass_rate, normal_speed
-from ..remesh import mesh_polygon, resample_polygon
+from .meshing import mesh_polygon, resample_polygon
 from ..scene import Scene
 from ..shapes import polygon_area, polygon_centroid, polygon_perimeter
 

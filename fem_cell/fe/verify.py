@@ -20,10 +20,10 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
-from .. import fenics
-from ..actin import ActinSolver
+from . import dolfinx_compat as compat
+from .actin import ActinSolver
 from ..model import ModelParams
-from ..remesh import mesh_polygon
+from .meshing import mesh_polygon
 from .exact import ShrinkingDisk, circle, radial_steady
 
 __all__ = ["Errors", "l2_error", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
@@ -62,11 +62,11 @@ def l2_error(u, exact, degree_raise: int = 2) -> float:
     """``||u - exact||_{L2}`` with ``exact`` interpolated at degree ``p + degree_raise``."""
     V = u.function_space
     p = V.ufl_element().degree()
-    W = fenics.function_space(V.mesh, "Lagrange", p + degree_raise)
+    W = compat.function_space(V.mesh, "Lagrange", p + degree_raise)
     ue = fem.Function(W)
     ue.interpolate(exact)
     dx = ufl.dx(metadata={"quadrature_degree": 2 * (p + degree_raise) + 2})
-    return math.sqrt(abs(fem.assemble_scalar(fenics.form((u - ue) ** 2 * dx))))
+    return math.sqrt(abs(fem.assemble_scalar(compat.form((u - ue) ** 2 * dx))))
 
 
 def _flux_errors(fl, g_exact: float, integral_exact: float) -> tuple[float, float, float]:

@@ -1,7 +1,7 @@
 r"""Field step of the traveling-domain map: b in the moving frame on the shape of the shape step.
 
 On the domain of :func:`~fem_cell.traveling.shooting.solve_shape` this
-solves, with the FE core (:func:`fem_cell.actin.ActinSolver.solve_steady`,
+solves, with the FE core (:func:`fem_cell.fe.actin.ActinSolver.solve_steady`,
 Newton + MUMPS)::
 
     f div(b grad b) + k b_x - gamma b = 0  in Omega,   b = b0 on dOmega
@@ -10,7 +10,7 @@ Newton + MUMPS)::
 returns ``|grad b|`` against the normal angle in two ways:
 
 * :func:`fe_boundary_flux` -- the variationally consistent (residual) flux
-  of :mod:`fem_cell.boundary_flux`, the same as the time-dependent FE solver;
+  of :mod:`fem_cell.fe.flux`, the same as the time-dependent FE solver;
 * :func:`paper_gradient` -- the paper's ``(b0 - b(Q_i))/h`` at the edge
   midpoints ``P_i`` of the ``2n``-gon, ``Q_i = P_i - h n_i``, with the normal
   angle ``(phi_i + phi_{i+1})/2``; ``b(Q_i)`` by FE point evaluation.
@@ -23,7 +23,7 @@ Meshes. Two meshers are offered:
   about the origin, as the convex traveling shapes are). The mesh topology
   is then the same in every iteration, so the discrete map ``T_h`` is a smooth
   function of ``g`` and its fixed point can be resolved to round-off.
-* ``"gmsh"``: a new gmsh mesh of every shape (:func:`fem_cell.remesh.mesh_polygon`),
+* ``"gmsh"``: a new gmsh mesh of every shape (:func:`fem_cell.fe.meshing.mesh_polygon`),
   as the paper made a new grid each iteration; ``T_h`` then jumps with the
   mesh, and a fixed-point iteration stalls at that noise level.
 """
@@ -39,12 +39,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 
-from .. import fenics
-from ..actin import ActinSolver, NewtonInfo
+from ..fe import dolfinx_compat as compat
+from ..fe.actin import ActinSolver, NewtonInfo
 from ..errors import SolverFailure
 from ..fe.exact import circle
 from ..model import ModelParams
-from ..remesh import CellMesh, ResampledBoundary, mesh_polygon, resample_polygon
+from ..fe.meshing import CellMesh, ResampledBoundary, mesh_polygon, resample_polygon
 from .shooting import TravelingShape
 
 __all__ = ["MESHERS", "arclength_boundary", "DiskMap", "FieldSolver", "FieldResult", "fe_boundary_flux",
@@ -258,9 +258,9 @@ def paper_gradient(result: FieldResult, shape: TravelingShape, h: float, b0: flo
     p_mid = 0.5 * (poly + np.roll(poly, -1, axis=0))
     q = p_mid - h * np.column_stack([np.cos(phi_mid), np.sin(phi_mid)])
     msh = result.cell_mesh.mesh
-    cells = fenics.locate_cells(msh, fenics.bb_tree(msh), q)
+    cells = compat.locate_cells(msh, compat.bb_tree(msh), q)
     if np.any(cells < 0):
         raise SolverFailure(f"paper gradient: {int((cells < 0).sum())} points Q_i = P_i - h n lie outside the "
                             f"mesh (h = {h:.3g} too large for the shape?)")
-    bq = fenics.eval_function(result.b, q, cells)
+    bq = compat.eval_function(result.b, q, cells)
     return fold_angle(phi_mid), (b0 - bq) / h

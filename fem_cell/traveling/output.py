@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import fenics
+from ..fe import dolfinx_compat as compat
 from ..io import versions, write_polyline_vtu, write_summary
 from ..shapes import write_polygon_file
 from .fixedpoint import PHI_CHECK, TravelingResult
@@ -53,7 +53,7 @@ def _vertex_values(result: TravelingResult):
 
     b = result.field.b
     msh = b.function_space.mesh
-    V1 = fenics.function_space(msh, "Lagrange", 1)
+    V1 = compat.function_space(msh, "Lagrange", 1)
     b1 = fem.Function(V1)
     b1.interpolate(b)
     xy = V1.tabulate_dof_coordinates()[:, :2]

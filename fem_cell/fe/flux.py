@@ -1,6 +1,6 @@
 r"""``|grad b|`` on the cell boundary by the variationally consistent (residual) flux.
 
-For the residual ``F(b; v)`` of :mod:`fem_cell.actin` (volume terms only),
+For the residual ``F(b; v)`` of :mod:`fem_cell.fe.actin` (volume terms only),
 Green's formula gives, for every test function ``v`` that does *not* vanish
 on the boundary,
 
@@ -32,8 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from . import fenics
-from .remesh import CellMesh
+from . import dolfinx_compat as compat
+from .meshing import CellMesh
 
 __all__ = ["BoundaryFlux", "boundary_flux", "ordered_boundary_points"]
 
@@ -127,14 +127,14 @@ def boundary_flux(F_form: Any, bmass_form: Any, b: Any, cell_mesh: CellMesh, b0:
         raise ValueError(f"b0 and f must be non-zero, got b0={b0}, f={f}")
     V = b.function_space
     degree = V.ufl_element().degree()
-    vec = work if work is not None else fenics.create_vector(F_form)
-    fenics.assemble_vector(vec, F_form)
+    vec = work if work is not None else compat.create_vector(F_form)
+    compat.assemble_vector(vec, F_form)
     r = vec.array_r.copy()
-    fenics.assemble_vector(vec, bmass_form)
+    compat.assemble_vector(vec, bmass_form)
     mass = vec.array_r.copy()
     if work is None:
         vec.destroy()
-    bdofs = fenics.boundary_dofs(V, cell_mesh.facets)
+    bdofs = compat.boundary_dofs(V, cell_mesh.facets)
     pts, normals, s = ordered_boundary_points(cell_mesh, degree)
     if len(bdofs) != len(pts):
         raise RuntimeError(f"{len(bdofs)} boundary dofs but {len(pts)} boundary points")

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from fem_cell.actin import solve_steady
+from fem_cell.fe.actin import solve_steady
 from fem_cell.fe.exact import circle, radial_steady
 from fem_cell.model import ModelParams
-from fem_cell.remesh import mesh_polygon
+from fem_cell.fe.meshing import mesh_polygon
 from fem_cell.shapes import polygon_area, polygon_perimeter, shape_polygon
 
 EPS = math.sqrt(np.finfo(float).eps)
@@ -59,7 +59,7 @@ def test_flux_close_to_radial_reference_on_a_coarse_mesh():
 
 
 def test_flux_bad_arguments():
-    from fem_cell.boundary_flux import boundary_flux, ordered_boundary_points
+    from fem_cell.fe.flux import boundary_flux, ordered_boundary_points
 
     cm = mesh_polygon(circle(0.5), 0.2)
     b, _ = solve_steady(cm, ModelParams())

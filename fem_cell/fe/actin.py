@@ -29,10 +29,10 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
-from . import fenics
-from .boundary_flux import BoundaryFlux, boundary_flux
-from .model import ModelParams
-from .remesh import CellMesh
+from . import dolfinx_compat as compat
+from .flux import BoundaryFlux, boundary_flux
+from ..model import ModelParams
+from .meshing import CellMesh
 
 __all__ = ["NewtonInfo", "TransferInfo", "ActinSolver", "solve_steady", "TIME_SCHEMES"]
 
@@ -148,7 +148,7 @@ class ActinSolver:
         Parameters
         ----------
         cell_mesh : CellMesh
-            From :func:`fem_cell.remesh.mesh_polygon`.
+            From :func:`fem_cell.fe.meshing.mesh_polygon`.
         initial : float, optional
             Start from the constant ``initial`` instead (default ``b0`` on the
             very first mesh).
@@ -165,7 +165,7 @@ class ActinSolver:
                    self._mass(self.b) if np.array_equal(self.b.x.array, self.b1.x.array) else self._mass(self.b1),
                    self._area)
         msh = cell_mesh.mesh
-        V = fenics.function_space(msh, "Lagrange", self.degree)
+        V = compat.function_space(msh, "Lagrange", self.degree)
         self.cell_mesh, self.V = cell_mesh, V
         self.b, self.b1, self.b2 = fem.Function(V), fem.Function(V), fem.Function(V)
         self.b.name = "b"
@@ -177,14 +177,14 @@ class ActinSolver:
         else:
             omesh, ob, ob2, omass, oarea = old
             pts = V.tabulate_dof_coordinates()[:, :2]
-            cells = fenics.locate_cells(omesh, fenics.bb_tree(omesh), pts)
+            cells = compat.locate_cells(omesh, compat.bb_tree(omesh), pts)
             inside = cells >= 0
             vals = np.full(len(pts), self.params.b0)
-            vals[inside] = fenics.eval_function(ob, pts[inside], cells[inside])
+            vals[inside] = compat.eval_function(ob, pts[inside], cells[inside])
             self.b1.x.array[:] = vals
             if ob2 is not None:
                 vals2 = np.full(len(pts), self.params.b0)
-                vals2[inside] = fenics.eval_function(ob2, pts[inside], cells[inside])
+                vals2[inside] = compat.eval_function(ob2, pts[inside], cells[inside])
                 self.b2.x.array[:] = vals2
             info = TransferInfo(omass, self._mass(self.b1), oarea, self._area, int((~inside).sum()))
         self.b.x.array[:] = self.b1.x.array
@@ -204,17 +204,17 @@ class ActinSolver:
              - self.k * b.dx(0) * v + gamma * b * v) * ufl.dx
         J = ufl.derivative(F, b, du)
         tag = f"actin-p{self.degree}"
-        self.F_form, self.J_form = fenics.form(F, tag + "-F"), fenics.form(J, tag + "-J")
-        self._M_form = fenics.form(b * ufl.dx, tag + "-M")
-        self._area = float(fem.assemble_scalar(fenics.form(c(1.0) * ufl.dx(domain=msh), tag + "-A")))
-        self._bmass_form = fenics.form(v * ufl.ds, tag + "-ds")
-        self.bdofs = fenics.boundary_dofs(V, self.cell_mesh.facets)
-        self._bc0 = fenics.dirichletbc(PETSc.ScalarType(0.0), self.bdofs, V)
+        self.F_form, self.J_form = compat.form(F, tag + "-F"), compat.form(J, tag + "-J")
+        self._M_form = compat.form(b * ufl.dx, tag + "-M")
+        self._area = float(fem.assemble_scalar(compat.form(c(1.0) * ufl.dx(domain=msh), tag + "-A")))
+        self._bmass_form = compat.form(v * ufl.ds, tag + "-ds")
+        self.bdofs = compat.boundary_dofs(V, self.cell_mesh.facets)
+        self._bc0 = compat.dirichletbc(PETSc.ScalarType(0.0), self.bdofs, V)
         for obj in (self._A, self._F, self._du):
             if obj is not None:
                 obj.destroy()
-        self._A = fenics.create_matrix(self.J_form)
-        self._F = fenics.create_vector(self.F_form)
+        self._A = compat.create_matrix(self.J_form)
+        self._F = compat.create_vector(self.F_form)
         self._du = self._F.duplicate()
         self._ksp.reset()
         self._ksp.setOperators(self._A)
@@ -222,7 +222,7 @@ class ActinSolver:
     def _mass(self, u: Any) -> float:
         if u is self.b:
             return float(fem.assemble_scalar(self._M_form))
-        return float(fem.assemble_scalar(fenics.form(u * ufl.dx, f"actin-p{self.degree}-M")))
+        return float(fem.assemble_scalar(compat.form(u * ufl.dx, f"actin-p{self.degree}-M")))
 
     @property
     def area(self) -> float:
@@ -243,14 +243,14 @@ class ActinSolver:
         b.x.array[self.bdofs] = self.params.b0
         res, inc = math.inf, math.inf
         for it in range(1, self.max_it + 1):
-            fenics.assemble_vector(Fv, self.F_form)
-            fenics.set_bc(Fv, [self._bc0])
+            compat.assemble_vector(Fv, self.F_form)
+            compat.set_bc(Fv, [self._bc0])
             res = Fv.norm()
             if not math.isfinite(res):
                 return NewtonInfo(False, it, inc, res, "non-finite")
             if res <= self.atol:
                 return NewtonInfo(True, it - 1, inc, res, "converged")
-            fenics.assemble_matrix(A, self.J_form, [self._bc0])
+            compat.assemble_matrix(A, self.J_form, [self._bc0])
             Fv.scale(-1.0)
             self._ksp.solve(Fv, du)
             if self._ksp.getConvergedReason() < 0:
@@ -351,7 +351,7 @@ def solve_steady(mesh: CellMesh, params: ModelParams, k: float = 0.0, degree: in
     Parameters
     ----------
     mesh : CellMesh
-        From :func:`fem_cell.remesh.mesh_polygon` (``order=2`` for curved P2).
+        From :func:`fem_cell.fe.meshing.mesh_polygon` (``order=2`` for curved P2).
     params : ModelParams
     k : float
         Frame speed in +x.

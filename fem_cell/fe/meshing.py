@@ -33,8 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
-from . import fenics
-from .shapes import polygon_area
+from . import dolfinx_compat as compat
+from ..shapes import polygon_area
 
 __all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "gmsh_initialize"]
 
@@ -283,9 +283,9 @@ def mesh_polygon(
         mid = rb.midpoints
     else:
         mid = 0.5 * (pts + np.roll(pts, -1, axis=0))
-    cells = cells[:, fenics.gmsh_triangle_perm(nn)]
-    msh = fenics.mesh_from_arrays(cells, x, degree=order)
-    facets = fenics.exterior_facets(msh)
+    cells = cells[:, compat.gmsh_triangle_perm(nn)]
+    msh = compat.mesh_from_arrays(cells, x, degree=order)
+    facets = compat.exterior_facets(msh)
     if len(facets) != m:
         raise RuntimeError(f"gmsh mesh has {len(facets)} boundary facets, expected {m}")
     log.debug("meshed %d boundary points -> %d triangles", m, len(cells))

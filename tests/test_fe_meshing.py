@@ -9,7 +9,7 @@ import pytest
 
 from fem_cell.fe.exact import circle
 from fem_cell.fe.verify import observed_rate
-from fem_cell.remesh import mesh_polygon, resample_polygon
+from fem_cell.fe.meshing import mesh_polygon, resample_polygon
 from fem_cell.shapes import polygon_area, polygon_perimeter, shape_polygon
 
 EPS = math.sqrt(np.finfo(float).eps)
@@ -64,9 +64,9 @@ def test_mesh_straight_area_is_polygon_area():
     from dolfinx import fem
     import ufl
 
-    from fem_cell import fenics
+    from fem_cell.fe import dolfinx_compat as compat
 
-    area = fem.assemble_scalar(fenics.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh)))
+    area = fem.assemble_scalar(compat.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh)))
     assert area == pytest.approx(polygon_area(cm.boundary), rel=EPS)
     assert len(cm.facets) == len(cm.boundary)
     # boundary vertices are mesh nodes
@@ -82,13 +82,13 @@ def test_mesh_curved_area_converges_at_fourth_order():
     from dolfinx import fem
     import ufl
 
-    from fem_cell import fenics
+    from fem_cell.fe import dolfinx_compat as compat
 
     hs = [0.2, 0.1, 0.05, 0.025]
     errs = []
     for h in hs:
         cm = mesh_polygon(circle(0.5), h, order=2)
-        a = fem.assemble_scalar(fenics.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh)))
+        a = fem.assemble_scalar(compat.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh)))
         errs.append(abs(a - math.pi * 0.25))
     rate = observed_rate(hs, errs)
     assert rate >= 4 - 0.2, f"observed rate {rate:.2f}, errors {errs}"

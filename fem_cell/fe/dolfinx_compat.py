@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _runtime
+from .. import _runtime
 
 __all__ = [
     "import_dolfinx",
