@@ -90,9 +90,28 @@ def cmd_traveling(args: argparse.Namespace) -> int:
     from .traveling import run_traveling
 
     scene = _scene(args)
+    if args.continue_range:
+        return _traveling_branch(args, scene)
+    if args.points is not None or args.step is not None:
+        raise SceneError("--points and --step go with --continue KEY=A:B")
     out = Path(args.out or "out_traveling")
     res = run_traveling(scene, mode=args.mode, out_dir=out)
     print(f"traveling domain ({args.mode}): s0 = {res.s0:.6g}, k = {res.k:.6g}, area = {res.area:.6g} -> {out}/")
+    return 0
+
+
+def _traveling_branch(args: argparse.Namespace, scene) -> int:
+    from .traveling.continuation import run_continuation
+
+    if args.mode == "paper":
+        raise SceneError("--continue follows the fixed point of T; it cannot be combined with --mode paper")
+    out = Path(args.out or "out_branch")
+    br = run_continuation(scene, args.continue_range, points=args.points, step=args.step, out_dir=out)
+    last = br.points[-1]
+    print(f"branch in {br.key}: {len(br.points)} points, {br.key} = {br.points[0].value:.6g} .. {last.value:.6g}, "
+          f"last s0 = {last.s0:.6g}, k = {last.k:.6g}, area = {last.area:.6g} -> {out}/branch.csv, {out}/branch.png")
+    if br.reason:
+        print(br.reason)
     return 0
 
 
@@ -142,6 +161,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--mode", choices=["paper", "fixed-point"], default="fixed-point",
                    help="'paper': the published procedure (shift (4.4)); 'fixed-point': the true fixed point of T")
     t.add_argument("--out", help="output folder", default=None)
+    t.add_argument("--continue", dest="continue_range", metavar="KEY=A:B", default=None,
+                   help="follow the fixed point in a model parameter (beta, Vd, C2, b0, gamma) from A to B")
+    tn = t.add_mutually_exclusive_group()
+    tn.add_argument("--points", type=int, default=None, help="with --continue: equally spaced points (default 20)")
+    tn.add_argument("--step", type=float, default=None, help="with --continue: the parameter step")
     t.set_defaults(func=cmd_traveling)
 
     s = sub.add_parser("study", help="convergence, work-precision and stability studies", formatter_class=fmt)

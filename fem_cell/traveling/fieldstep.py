@@ -176,6 +176,9 @@ class FieldSolver:
         self.solver = ActinSolver(params, degree=degree, rtol=rtol)
         self._disk: DiskMap | None = None
         self._prev: NDArray[np.float64] | None = None
+        #: Mapped mesher: a fixed number of boundary edges (``None``: ``round(L / mesh_size)`` with hysteresis).
+        #: Newton on T fixes it so that every evaluation of ``T_h`` within one solve uses the same mesh.
+        self.segments: int | None = None
 
     def solve(self, shape: TravelingShape) -> FieldResult:
         """Mesh ``shape`` and solve for b with speed ``shape.k``.
@@ -192,7 +195,7 @@ class FieldSolver:
             # M = round(L / h) boundary edges, with a little hysteresis: the reference disk is rebuilt only
             # while the perimeter still changes (early iterations), so at a fixed point M depends on the
             # fixed point alone, not on the start
-            target = 2.0 * shape.s0 / self.mesh_size
+            target = 2.0 * shape.s0 / self.mesh_size if self.segments is None else self.segments
             if self._disk is not None and abs(target - self._disk.segments) > 0.55:
                 self._disk, self._prev = None, None
             if self._disk is None:

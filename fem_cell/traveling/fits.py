@@ -30,6 +30,11 @@ class CosineSeries:
     def __call__(self, phi: ArrayLike) -> NDArray[np.float64]:
         return np.polynomial.chebyshev.chebval(np.cos(np.asarray(phi, dtype=float)), self.a)
 
+    @property
+    def cosine_coefficients(self) -> NDArray[np.float64]:
+        """``a`` (the shape step evaluates a cosine series by recurrence, without the even extension)."""
+        return self.a
+
     def __repr__(self) -> str:
         return f"CosineSeries({len(self.a)} modes, a0={self.a[0]:.6g})"
 

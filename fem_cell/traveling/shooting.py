@@ -168,14 +168,33 @@ def quadrature_guess(g: GFunc, params: ModelParams, nodes: int = 256) -> tuple[f
     return float(sol.x[0]), float(sol.x[1])
 
 
+def _scalar(g: GFunc) -> Callable[[float], float]:
+    """``g`` at one angle; a cosine series (even and 2 pi-periodic already) by Clenshaw's recurrence in
+    ``cos(phi)``, which is what makes a shot cheap (the ODE right-hand side is called ~10^3 times)."""
+    coef = getattr(g, "cosine_coefficients", None)
+    if coef is None:
+        return lambda phi: float(g(np.array([phi]))[0])
+    c0, rest = float(coef[0]), [float(c) for c in coef[:0:-1]]
+
+    def gs(phi: float) -> float:
+        x = math.cos(phi)
+        b1 = b2 = 0.0
+        for c in rest:
+            b1, b2 = 2.0 * x * b1 - b2 + c, b1
+        return c0 + x * b1 - b2
+
+    return gs
+
+
 def _rhs(params: ModelParams, g: GFunc, s0: float, k: float):
     a, b = protrusion_coefficients(params, 2.0 * s0)
     c2 = params.C2
+    gs = _scalar(g)
 
     def f(_s: float, u: NDArray[np.float64]) -> NDArray[np.float64]:
         phi, _y, x = u[0], u[1], u[2]
         c, s = math.cos(phi), math.sin(phi)
-        dphi = (a + (b - k) * c - float(g(np.array([phi]))[0])) / c2
+        dphi = (a + (b - k) * c - gs(phi)) / c2
         return np.array([dphi, c, -s, x * c])
 
     return f
@@ -222,7 +241,8 @@ def solve_shape(
     if n < 8:
         raise ValueError(f"n must be an integer >= 8 (points on the half boundary), got {n}")
     _check_params(params)
-    gext = even_extension(g)
+    # a cosine series is even about 0 and pi already (and evaluated fast by the shot)
+    gext = g if getattr(g, "cosine_coefficients", None) is not None else even_extension(g)
     quad_note = ""
     if guess is None:
         try:
