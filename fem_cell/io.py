@@ -4,7 +4,7 @@ All writers flush as they go, so a run that stops leaves readable files:
 
 * :class:`DiagnosticsWriter` -- one CSV row per diagnostic step, flushed each row;
 * :func:`write_summary` -- JSON with the final state, settings and versions;
-* :func:`write_polyline_vtu` -- a closed boundary polygon as a VTK polyline;
+* :func:`write_polyline_vtu` -- a closed boundary polygon as VTK line segments;
 * :func:`write_image_vti` -- grid fields (psi, ...) as VTK ImageData;
 * :class:`PVDCollection` -- a ParaView ``.pvd`` time series, rewritten after each entry.
 
@@ -174,7 +174,12 @@ def _header(kind: str) -> str:
 
 def write_polyline_vtu(path: str | Path, polygon: np.ndarray, point_data: Mapping[str, np.ndarray] | None = None,
                        closed: bool = True) -> Path:
-    """Write a boundary polygon ``(N, 2)`` as a VTK UnstructuredGrid of one polyline.
+    """Write a boundary polygon ``(N, 2)`` as a VTK UnstructuredGrid of line segments.
+
+    One ``VTK_LINE`` cell per edge (vertex ``i`` to ``i + 1``, and the last
+    to the first when ``closed``): meshio reads those as ``line`` cells,
+    where it drops a ``VTK_POLY_LINE`` cell, and VTK/ParaView draws them the
+    same way.
 
     Parameters
     ----------
@@ -185,19 +190,21 @@ def write_polyline_vtu(path: str | Path, polygon: np.ndarray, point_data: Mappin
     point_data : mapping, optional
         Per-vertex fields (``V_n``, ``|grad b|``, ...), each of length N.
     closed : bool
-        Repeat the first vertex at the end of the polyline.
+        Add the segment from the last vertex back to the first.
     """
     path = Path(path)
     pts = np.zeros((len(polygon), 3))
     pts[:, :2] = polygon
     n = len(pts)
-    conn = np.r_[np.arange(n), 0] if closed else np.arange(n)
+    start = np.arange(n if closed else n - 1)
+    conn = np.c_[start, (start + 1) % n].ravel()
+    m = len(start)
     body = [_header("UnstructuredGrid"), "<UnstructuredGrid>\n",
-            f'<Piece NumberOfPoints="{n}" NumberOfCells="1">\n',
+            f'<Piece NumberOfPoints="{n}" NumberOfCells="{m}">\n',
             "<Points>", _data_array("Points", pts, 3), "</Points>\n", "<Cells>",
             _data_array("connectivity", conn.astype(np.int64)),
-            _data_array("offsets", np.array([len(conn)], dtype=np.int64)),
-            _data_array("types", np.array([4], dtype=np.uint8)),  # VTK_POLY_LINE
+            _data_array("offsets", 2 * np.arange(1, m + 1, dtype=np.int64)),
+            _data_array("types", np.full(m, 3, dtype=np.uint8)),  # VTK_LINE
             "</Cells>\n"]
     if point_data:
         body.append("<PointData>")

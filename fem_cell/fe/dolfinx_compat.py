@@ -44,6 +44,7 @@ __all__ = [
     "locate_cells",
     "eval_function",
     "vtk_mesh",
+    "write_vtk",
     "create_matrix",
     "create_vector",
     "assemble_matrix",
@@ -294,6 +295,19 @@ def vtk_mesh(obj: Any):
     import dolfinx.plot
 
     return dolfinx.plot.create_vtk_mesh(obj)
+
+
+def write_vtk(path: str, u: Any, t: float = 0.0) -> None:
+    """Write function ``u`` on its own mesh at time ``t`` with DOLFINx's ``VTKFile`` (a one-step ``.pvd``).
+
+    ``VTKFile`` writes the mesh of the function (any Lagrange degree, on
+    straight or curved cells) with every step, so a series on changing
+    meshes is one such file per mesh.
+    """
+    import dolfinx.io
+
+    with dolfinx.io.VTKFile(u.function_space.mesh.comm, str(path), "w") as f:
+        f.write_function(u, float(t))
 
 
 def create_matrix(a: Any):

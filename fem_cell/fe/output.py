@@ -1,36 +1,48 @@
-"""ParaView output of FE fields on their (changing) meshes."""
+"""ParaView output of FE fields on their (changing) meshes, through DOLFINx's own VTK writer.
+
+Every output of b is on a new mesh. DOLFINx's ``VTKFile`` writes the mesh
+of the function with each step (P1, or P2 as Lagrange triangles on straight
+or curved cells), but a ``VTKFile`` can only be opened for writing from its
+first step, which a resumed run cannot do. So each output is its own
+one-step ``VTKFile`` (``fe_b/b_NNNN.pvd`` and the ``.pvtu``/``.vtu`` it
+lists), and the run's time series ``fe_b.pvd`` lists those datasets.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
-import meshio
-import numpy as np
-
 from . import dolfinx_compat as compat
+from ..io import iter_pvd
 
-__all__ = ["write_function_vtu"]
-
-#: VTK cell type -> meshio cell type name.
-_VTK_TO_MESHIO = {5: "triangle", 22: "triangle6", 69: "triangle6"}
+__all__ = ["write_function_vtk"]
 
 
-def write_function_vtu(path: str | Path, u: Any, name: str | None = None) -> Path:
-    """Write a scalar Lagrange function (P1 or P2) on its mesh as a VTK ``.vtu``.
+def write_function_vtk(folder: str | Path, stem: str, u: Any, t: float) -> Path:
+    """Write a Lagrange function on its mesh at time ``t`` as ``folder/stem.pvd`` (DOLFINx ``VTKFile``).
 
-    The nodes are the dofs (``compat.vtk_mesh`` of the function space), so
-    P2 fields are written as quadratic triangles.
+    Parameters
+    ----------
+    folder : path
+        Created if needed.
+    stem : str
+        File name without suffix, e.g. ``b_0003``.
+    u : dolfinx.fem.Function
+        Scalar Lagrange function (degree 1 or 2, any geometry degree); its
+        ``name`` is the name of the point data.
+    t : float
+        Time of the step.
+
+    Returns
+    -------
+    Path
+        The dataset file the one-step ``.pvd`` lists (``.pvtu``), for the
+        run's own collection.
     """
-    path = Path(path)
-    topo, types, x = compat.vtk_mesh(u.function_space)
-    vtk_type = int(types[0])
-    if vtk_type not in _VTK_TO_MESHIO:
-        raise ValueError(f"write_function_vtu: unsupported VTK cell type {vtk_type}")
-    n = int(topo[0])
-    cells = np.asarray(topo).reshape(-1, n + 1)[:, 1:]
-    values = u.x.array[: len(x)].real.copy()
-    mesh = meshio.Mesh(np.asarray(x), [(_VTK_TO_MESHIO[vtk_type], cells)],
-                       point_data={name or u.name or "u": values})
-    meshio.write(path, mesh, file_format="vtu")
-    return path
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    pvd = folder / f"{stem}.pvd"
+    compat.write_vtk(str(pvd), u, t)
+    ((_, dataset),) = iter_pvd(pvd)
+    return dataset

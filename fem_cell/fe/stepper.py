@@ -289,7 +289,7 @@ class FEStepper:
         return self._contour()
 
     def write_fields(self, out_dir: Path, index: int) -> list[Path]:
-        """``fe_psi_NNNN.vti`` (psi, and the extended speed) and ``fe_b_NNNN.vtu`` (b on its mesh).
+        """``fe_psi_NNNN.vti`` (psi) and b on its mesh in ``fe_b/`` (DOLFINx ``VTKFile``, one per output).
 
         Collections ``fe_psi.pvd`` and ``fe_b.pvd`` list them by time (b is
         on the mesh of the domain it was solved on, one step behind psi).
@@ -307,9 +307,9 @@ class FEStepper:
         pvd_psi.add(self.t, f)
         files.append(f)
         if self.solver is not None and self.solver.cell_mesh is not None:
-            from .output import write_function_vtu
+            from .output import write_function_vtk
 
-            fb = write_function_vtu(out_dir / f"fe_b_{index:04d}.vtu", self.solver.b)
+            fb = write_function_vtk(out_dir / "fe_b", f"b_{index:04d}", self.solver.b, self.t)
             pvd_b.add(self.t, fb)
             files.append(fb)
         self._times["output"] += time.perf_counter() - t0
