@@ -6,6 +6,7 @@
     fem-cell run SCENE [--method fe|fd] [--out DIR] [--set key=value ...] [--resume DIR]
     fem-cell traveling [SCENE] [--mode paper|fixed-point] [--out DIR]
     fem-cell study NAME SCENE [--quick] [--out DIR]
+    fem-cell view DIR [--no-gif] [--fps N]            draw DIR/cell.png and DIR/crawl.gif (pyvista)
 
 Exit codes: 0 success, 2 bad input (scene, options), 3 a run stopped
 (blow-up, Newton failure, cell left the grid; outputs kept), 1 anything else.
@@ -83,6 +84,33 @@ def cmd_run(args: argparse.Namespace) -> int:
                                              for k, v in sorted(stages.items(), key=lambda kv: -kv[1]) if v > 0))
     print(f"outputs: {out}/diagnostics.csv, {out}/summary.json, {out}/fields/ (open {out}/*.pvd in ParaView)"
           + (f", plot {summary['png']}" if summary.get("png") else ""))
+    if scene["output.view"]:
+        _view_step(out)
+    return 0
+
+
+def _view_step(out: Path) -> None:
+    """``output.view``: the pictures of ``fem-cell view``; a run that cannot draw them still succeeded."""
+    from .view import render_run
+
+    try:
+        files = render_run(out)
+    except FemCellError as exc:
+        print(f"fem-cell: warning: output.view: {exc}", file=sys.stderr)
+        return
+    print("view: " + ", ".join(str(f) for f in files.values()))
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from .view import render_run
+
+    out = Path(args.dir)
+    if not out.is_dir():
+        raise SceneError(f"fem-cell view {out}: no such folder (give the --out folder of a `fem-cell run`)")
+    if not args.fps > 0:
+        raise SceneError(f"fem-cell view --fps {args.fps:g}: must be a number > 0")
+    files = render_run(out, gif=not args.no_gif, fps=args.fps)
+    print("view: " + ", ".join(str(f) for f in files.values()))
     return 0
 
 
@@ -174,6 +202,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quick", action="store_true", help="a small, fast version (used by the tests)")
     s.add_argument("--out", help="output folder", default=None)
     s.set_defaults(func=cmd_study)
+
+    v = sub.add_parser("view", help="draw a run with pyvista: DIR/cell.png (last output) and DIR/crawl.gif",
+                       formatter_class=fmt)
+    v.add_argument("dir", metavar="DIR", help="the --out folder of a `fem-cell run` (with output.fields = true)")
+    v.add_argument("--no-gif", action="store_true", help="only cell.png")
+    v.add_argument("--fps", type=float, default=4.0, help="frames per second of crawl.gif")
+    v.set_defaults(func=cmd_view)
     return p
 
 

@@ -148,8 +148,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "output": {
         "dir": Key("str", "out", "output folder (relative to the working directory); --out overrides"),
         "every": Key("float", None, "time between field outputs; default T/10", optional=True, **POSITIVE),
-        "fields": Key("bool", True, "write VTK/XDMF fields for ParaView"),
+        "fields": Key("bool", True, "write the fields for ParaView (VTK files and .pvd time series)"),
         "plots": Key("bool", True, "write PNG plots"),
+        "view": Key("bool", False, "after the run, draw cell.png and crawl.gif with pyvista (as fem-cell view DIR; "
+                    "needs output.fields)"),
     },
     "traveling": {
         "n": Key("int", 2000, "points on the half boundary of the shape step (paper: n = 2000)",

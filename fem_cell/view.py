@@ -10,7 +10,8 @@
 and writes
 
 * ``DIR/cell.png``: b coloured on the cell mesh inside the level-set grid at
-  the last output, with the boundaries of the earlier outputs in grey;
+  the last output, with the boundaries of the earlier outputs (from t = 0)
+  in grey;
 * ``DIR/crawl.gif``: the same picture at every output where b was written
   (the FE solver has no b before its first step).
 
@@ -86,13 +87,19 @@ def _series(pvd: Path) -> list[tuple[float, Path]]:
     return list(iter_pvd(pvd)) if pvd.is_file() else []
 
 
-def _nearest(entries: list[tuple[float, Path]], t: float) -> tuple[int, Path]:
-    k = int(np.argmin([abs(s - t) for s, _ in entries]))
-    return k, entries[k][1]
+def _nearest(entries: list[tuple[float, Path]], t: float) -> int:
+    """Index of the entry whose time is closest to ``t`` (the series of one output share its time)."""
+    return int(np.argmin([abs(s - t) for s, _ in entries]))
 
 
-def load_frames(run_dir: str | Path) -> list[Frame]:
-    """Read the outputs of a run folder into one :class:`Frame` per output that has b.
+def load_frames(run_dir: str | Path) -> tuple[list[Frame], list[Any]]:
+    """Read the outputs of a run folder: one :class:`Frame` per output that has b, and every boundary.
+
+    Returns
+    -------
+    frames : list of Frame
+    boundaries : list of pyvista.UnstructuredGrid
+        The boundary at every output (``boundary.pvd``; ``Frame.index`` points into it).
 
     Raises
     ------
@@ -108,40 +115,47 @@ def load_frames(run_dir: str | Path) -> list[Frame]:
     if not boundary or not (fe_b or fd):
         raise SceneError(f"{run_dir}: no run outputs to draw (need boundary.pvd and fields/fe_b.pvd or "
                          f"fields/fd.pvd, written by `fem-cell run` with output.fields = true)")
+    boundaries = [pv.read(f) for _, f in boundary]
     frames = []
     if fe_b:
         psi = _series(fields / "fe_psi.pvd")
         if not psi:
             raise SceneError(f"{run_dir}: fields/fe_psi.pvd (the level-set grid) is missing")
         for t, f in fe_b:
-            k, fb = _nearest(boundary, t)
-            frames.append(Frame(t, pv.read(f), pv.read(_nearest(psi, t)[1]), pv.read(fb), k))
+            k = _nearest(boundary, t)
+            frames.append(Frame(t, pv.read(f), pv.read(psi[_nearest(psi, t)][1]), boundaries[k], k))
     else:
         for t, f in fd:
             img = pv.read(f)
-            k, fb = _nearest(boundary, t)
+            k = _nearest(boundary, t)
             cells = img.clip_scalar(scalars="psi", value=0.0, invert=True)  # keeps psi <= 0, cut at psi = 0
             cells.set_active_scalars("b")
-            frames.append(Frame(t, cells, img, pv.read(fb), k))
-    return frames
+            frames.append(Frame(t, cells, img, boundaries[k], k))
+    return frames, boundaries
 
 
 def _title(run_dir: Path) -> str:
-    """``scene (method, P1/P2...)`` from summary.json, or the folder name."""
+    """``shape (method, P1/P2...)`` from summary.json, or the folder name."""
     try:
         s = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError):
         return run_dir.name
     scene = s.get("scene") or {}
     method = s.get("method", "")
-    src = Path(str(scene.get("source") or run_dir.name)).stem
+    src = (scene.get("shape") or {}).get("kind") or run_dir.name
     if method == "fe":
         fe = (scene.get("method") or {}).get("fe") or {}
         method += f", P{fe.get('degree', 1)}" + (" curved" if fe.get("curved") else "")
     return f"{src} ({method})" if method else src
 
 
-def _grid_lines(pv, grid) -> Any | None:
+def _layer(actor: Any, level: int) -> Any:
+    """Lift an actor by ``level`` steps towards the camera: what lies on top in the flat picture."""
+    actor.position = (0.0, 0.0, 0.01 * level)
+    return actor
+
+
+def _grid_lines(grid) -> Any | None:
     nx, ny, _ = grid.dimensions
     if max(nx, ny) - 1 > MAX_GRID_LINES:
         return None
@@ -151,8 +165,9 @@ def _grid_lines(pv, grid) -> Any | None:
 class _Scene:
     """A plotter with the actors of one frame, updated in place from frame to frame (camera fixed)."""
 
-    def __init__(self, pv, frames: list[Frame], title: str):
+    def __init__(self, pv, frames: list[Frame], boundaries: list[Any], title: str):
         self.pv = pv
+        self.boundaries = boundaries
         b = np.concatenate([np.asarray(f.cells.point_data["b"]) for f in frames])
         lo, hi = float(b.min()), float(b.max())
         self.clim = (lo, hi if hi > lo else lo + 1e-12)
@@ -176,12 +191,12 @@ class _Scene:
         self.title = title
         f0 = frames[0]
         self.grid_mesh = f0.grid.outline()
-        self.lines_mesh = _grid_lines(pv, f0.grid)
+        self.lines_mesh = _grid_lines(f0.grid)
         self.cells_mesh = f0.cells.copy()
         self.boundary_mesh = f0.boundary.copy()
         if self.lines_mesh is not None:
-            p.add_mesh(self.lines_mesh, color=(0.82, 0.82, 0.82), line_width=0.6)
-        p.add_mesh(self.grid_mesh, color="black", line_width=2.0)
+            _layer(p.add_mesh(self.lines_mesh, color=(0.82, 0.82, 0.82), line_width=0.6), -3)
+        _layer(p.add_mesh(self.grid_mesh, color="black", line_width=2.0), 2)
         # The element edges apart: for P2 (VTK Lagrange triangles) show_edges would draw the render's
         # subdivision; the edges through the mid-edge nodes are the element's (curved) sides.
         self.edges_mesh = f0.cells.extract_all_edges()
@@ -189,8 +204,8 @@ class _Scene:
                    scalar_bar_args=dict(title="b", vertical=True, position_x=1.0 - 160 / W, position_y=0.15,
                                         width=50 / W, height=0.7, title_font_size=22, label_font_size=18,
                                         fmt="%.4g", color="black"))
-        p.add_mesh(self.edges_mesh, color=(0.2, 0.2, 0.2), line_width=0.5, opacity=0.6)
-        p.add_mesh(self.boundary_mesh, color="black", line_width=2.5)
+        _layer(p.add_mesh(self.edges_mesh, color=(0.2, 0.2, 0.2), line_width=0.5, opacity=0.6), 1)
+        _layer(p.add_mesh(self.boundary_mesh, color="black", line_width=2.5), 2)
         self.text = self._label("", (left, H - 0.6 * top), 14, "left", "center")
         self._axes(x0, x1, y0, y1, focal, scale)
         p.enable_parallel_projection()
@@ -219,11 +234,11 @@ class _Scene:
         py = lambda y: 0.5 * H + (y - focal[1]) / scale  # noqa: E731
         tick = 10 * scale
         segs = []
-        for x in MaxNLocator(nbins=8).tick_values(x0, x1):
+        for x in MaxNLocator(nbins=8, steps=[1, 2, 2.5, 5, 10]).tick_values(x0, x1):
             if x0 - 1e-9 <= x <= x1 + 1e-9:
                 segs.append([(x, y0, 0), (x, y0 - tick, 0)])
                 self._label(f"{x:g}", (px(x), py(y0) - 16), 12, "center", "top")
-        for y in MaxNLocator(nbins=6).tick_values(y0, y1):
+        for y in MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]).tick_values(y0, y1):
             if y0 - 1e-9 <= y <= y1 + 1e-9:
                 segs.append([(x0, y, 0), (x0 - tick, y, 0)])
                 self._label(f"{y:g}", (px(x0) - 16, py(y)), 12, "right", "center")
@@ -234,19 +249,22 @@ class _Scene:
         self.p.add_mesh(self.pv.PolyData(pts, lines=lines), color="black", line_width=2.0)
 
     def show(self, frames: list[Frame], k: int) -> None:
-        """Update the actors to frame ``k`` (the boundaries of frames before it drawn in grey)."""
+        """Update the actors to frame ``k`` (the boundaries of the outputs before it drawn in grey)."""
         f = frames[k]
         self.cells_mesh.copy_from(f.cells)
         self.edges_mesh.copy_from(f.cells.extract_all_edges())
         self.boundary_mesh.copy_from(f.boundary)
         self.grid_mesh.copy_from(f.grid.outline())
         if self.lines_mesh is not None:
-            lines = _grid_lines(self.pv, f.grid)
+            lines = _grid_lines(f.grid)
             if lines is not None:
                 self.lines_mesh.copy_from(lines)
-        for j in range(len(self.trail), k):
-            self.trail.append(self.p.add_mesh(frames[j].boundary.copy(), color=(0.55, 0.55, 0.55), line_width=1.2))
-        self.text.SetInput(f"{self.title}    t = {f.t:.4f}")
+        for j in range(len(self.trail), f.index):
+            self.trail.append(_layer(self.p.add_mesh(self.boundaries[j], color=(0.5, 0.5, 0.5),
+                                                     line_width=1.2), -2))
+        nx, ny, _ = f.grid.dimensions
+        h = f.grid.spacing[0]
+        self.text.SetInput(f"{self.title}    level-set grid {nx - 1} x {ny - 1}, h = {h:.4g}    t = {f.t:.4f}")
 
     def close(self) -> None:
         self.p.close()
@@ -273,10 +291,10 @@ def render_run(run_dir: str | Path, png: bool = True, gif: bool = True, fps: flo
     from vtkmodules.vtkCommonCore import vtkLogger
 
     run_dir = Path(run_dir)
-    frames = load_frames(run_dir)
+    frames, boundaries = load_frames(run_dir)
     # Without a display VTK tries X first and warns before it renders off-screen (EGL) as asked.
     vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
-    scene = _Scene(pv, frames, _title(run_dir))
+    scene = _Scene(pv, frames, boundaries, _title(run_dir))
     out: dict[str, Path] = {}
     try:
         if gif:

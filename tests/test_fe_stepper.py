@@ -137,18 +137,14 @@ def test_leaving_the_grid_is_reported():
 
 
 def test_fields_and_state_round_trip(short_run, tmp_path):
-    import meshio
-
     from fem_cell.fe import load_stepper
     from fem_cell.io import iter_pvd
 
     st, _ = short_run
     f0 = st.write_fields(tmp_path, 0)
     f1 = st.write_fields(tmp_path, 1)
-    assert [p.name for p in f0] == ["fe_psi_0000.vti", "fe_b_0000.vtu"] and len(f1) == 2
-    m = meshio.read(f0[1])
-    assert np.allclose(np.sort(m.point_data["b"]), np.sort(st.solver.b.x.array))
-    assert len(list(iter_pvd(tmp_path / "fe_b.pvd"))) == 2
+    assert f0[0].name == "fe_psi_0000.vti" and f0[1].parent.name == "fe_b" and len(f1) == 2
+    assert len(list(iter_pvd(tmp_path / "fe_b.pvd"))) == 2  # values read back: tests/test_viz.py
     ck = tmp_path / "state.npz"
     st.save_state(ck)
     st2 = load_stepper(st.scene, ck)

@@ -21,16 +21,27 @@ def test_image_vti_round_trip(tmp_path):
     assert img.point_data["psi"][k] == 32.0
 
 
-def test_polyline_vtu(tmp_path):
-    th = np.linspace(0, 2 * np.pi, 20, endpoint=False)
+@pytest.mark.parametrize("closed", [True, False])
+def test_polyline_vtu_reads_back_with_meshio_and_pyvista(tmp_path, closed):
+    """Line segments (VTK_LINE): meshio keeps them (it drops a VTK_POLY_LINE cell), VTK draws the same curve."""
+    import meshio
+
+    n = 20
+    th = np.linspace(0, 2 * np.pi, n, endpoint=False)
     poly = np.c_[np.cos(th), np.sin(th)]
-    write_polyline_vtu(tmp_path / "b.vtu", poly, {"Vn": np.sin(th)})
-    m = pv.read(tmp_path / "b.vtu")
-    assert m.n_points == 20 and m.n_cells == 1
+    write_polyline_vtu(tmp_path / "b.vtu", poly, {"Vn": np.sin(th)}, closed=closed)
+    edges = np.c_[np.arange(n), (np.arange(n) + 1) % n][: n if closed else n - 1]
+    m = meshio.read(tmp_path / "b.vtu")
+    np.testing.assert_array_equal(m.cells_dict["line"], edges)
     np.testing.assert_allclose(m.points[:, :2], poly)
-    np.testing.assert_allclose(m.point_data["Vn"], np.sin(th))
-    length = m.compute_cell_sizes(length=True, area=False, volume=False).cell_data["Length"][0]
-    assert length == pytest.approx(20 * 2 * np.sin(np.pi / 20))  # closed polyline
+    np.testing.assert_allclose(m.point_data["Vn"].ravel(), np.sin(th))
+    g = pv.read(tmp_path / "b.vtu")
+    assert g.n_points == n and g.n_cells == len(edges)
+    assert set(g.celltypes) == {pv.CellType.LINE}
+    np.testing.assert_allclose(g.points[:, :2], poly)
+    np.testing.assert_allclose(g.point_data["Vn"], np.sin(th))
+    length = g.compute_cell_sizes(length=True, area=False, volume=False).cell_data["Length"].sum()
+    assert length == pytest.approx(len(edges) * 2 * np.sin(np.pi / n))  # chords of the unit circle
 
 
 def test_diagnostics_header_fixed_by_first_row(tmp_path):
