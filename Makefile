@@ -1,5 +1,5 @@
 # fem_cell: the two commands of the README, and a few helpers.
-#   make demo   -- the circle scene, default method; writes out_demo/ and a PNG
+#   make demo   -- the circle scene, default method; writes out_demo/, its PNGs and crawl.gif
 #   make test   -- the test suite (the default tier, < 10 min on 2 cores)
 # Each first runs .ci/setup.sh, which installs whatever is missing and is a
 # no-op (a second or two) when everything is in place.
@@ -16,7 +16,7 @@ setup:
 DEMO_METHOD ?= fe
 
 demo: setup
-	$(BIN)/fem-cell run demos/scenes/circle.toml --method $(DEMO_METHOD) --out out_demo
+	$(BIN)/fem-cell run demos/scenes/circle.toml --method $(DEMO_METHOD) --out out_demo --set output.view=true
 
 test: setup
 	$(BIN)/python -m pytest $(PYTEST_ARGS)

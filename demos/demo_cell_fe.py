@@ -21,7 +21,8 @@
 # Outputs (under ``out_cell_fe/``): ``diagnostics.csv``, ``summary.json``,
 # ``boundary.pvd`` (the boundary over time), ``fields/`` (b on the moving
 # mesh and psi on the grid, as ParaView time series), ``run.png``. In
-# ParaView open the ``.pvd``/``.xdmf`` files and press play.
+# ParaView open the ``.pvd`` files and press play; ``fem-cell view
+# out_cell_fe`` draws ``cell.png`` and ``crawl.gif`` from the same files.
 #
 # Run time: about a minute at the paper's end time t = 0.556; a few seconds
 # with ``CI=1``.

@@ -67,13 +67,9 @@ def run_shape(shape: str, out: Path, T: float | None, overrides: list[str]) -> d
 
 def boundaries(folder: Path) -> list[tuple[float, "object"]]:
     """Boundary polygons written by the run (``boundary.pvd``)."""
-    import contextlib
-    import io
-
     import meshio
 
-    with contextlib.redirect_stderr(io.StringIO()):  # meshio warns that it drops the polyline cell
-        return [(t, meshio.read(f).points[:, :2]) for t, f in iter_pvd(folder / "boundary.pvd")]
+    return [(t, meshio.read(f).points[:, :2]) for t, f in iter_pvd(folder / "boundary.pvd")]
 
 
 def figures(out: Path, shapes: tuple[str, ...]) -> list[Path]:
