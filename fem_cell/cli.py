@@ -7,6 +7,7 @@
     fem-cell traveling [SCENE] [--mode paper|fixed-point] [--out DIR]
     fem-cell study NAME SCENE [--quick] [--out DIR]
     fem-cell view DIR [--no-gif] [--fps N]            draw DIR/cell.png and DIR/crawl.gif (pyvista)
+    fem-cell sweep SWEEP.toml --out DIR [--engine local|mpi] [--workers N]
 
 Exit codes: 0 success, 2 bad input (scene, options), 3 a run stopped
 (blow-up, Newton failure, cell left the grid; outputs kept), 1 anything else.
@@ -155,6 +156,21 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import signal
+
+    from .sweep import run_sweep
+    from .sweep.driver import RankError
+
+    # a batch system's stop (SIGTERM) ends a sweep like Ctrl-C: the running points save their state
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        report = run_sweep(args.sweep, args.out, engine=args.engine, workers=args.workers)
+    except RankError as exc:  # under MPI, rank 0 alone prints the error
+        return exc.exit_code
+    return 0 if report is None or report.all_ok else 3
+
+
 def _add_scene_args(p: argparse.ArgumentParser, optional: bool = False) -> None:
     if optional:
         p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: the paper's settings)")
@@ -209,6 +225,18 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--no-gif", action="store_true", help="only cell.png")
     v.add_argument("--fps", type=float, default=4.0, help="frames per second of crawl.gif")
     v.set_defaults(func=cmd_view)
+
+    w = sub.add_parser("sweep", help="a family of runs (or traveling domains) over scene keys, in parallel",
+                       formatter_class=fmt, description="Run every point of SWEEP.toml (base scene, [set], "
+                       "[axes]) as its own process; rows in DIR/results.csv as points finish; rerunning skips "
+                       "finished points and resumes stopped ones. Exit 3 when a point did not finish ok.")
+    w.add_argument("sweep", help="sweep TOML file (see docs/sweeps.md)")
+    w.add_argument("--out", required=True, help="output folder (DIR/runs/<point>/, DIR/results.csv, DIR/*.png)")
+    w.add_argument("--engine", choices=["local", "mpi"], default="local",
+                   help="'local': processes on this host; 'mpi': the ranks of mpirun/srun (rank 0 writes)")
+    w.add_argument("--workers", type=int, default=None,
+                   help="points at once: on this host (local; default: the cores) or per rank (mpi; default 1)")
+    w.set_defaults(func=cmd_sweep)
     return p
 
 
