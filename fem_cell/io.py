@@ -112,13 +112,21 @@ def versions() -> dict[str, str]:
     out = {"fem_cell": __version__, "python": platform.python_version()}
     for name in ("numpy", "scipy", "numba", "dolfinx", "gmsh", "skimage", "petsc4py"):
         mod = sys.modules.get(name)
-        if mod is None and name in ("dolfinx",):
-            try:  # report DOLFINx even when the run did not need it
-                import importlib
+        if mod is None and name == "dolfinx":
+            # report DOLFINx even when the run did not need it, from its package metadata: importing it
+            # (with PETSc) would cost a run that does not use it more than a second
+            import importlib.metadata
 
-                mod = importlib.import_module(name)
-            except Exception:  # pragma: no cover - dolfinx missing
-                mod = None
+            try:
+                out[name] = importlib.metadata.version("fenics-dolfinx")
+                continue
+            except importlib.metadata.PackageNotFoundError:
+                try:
+                    import importlib
+
+                    mod = importlib.import_module(name)
+                except Exception:  # pragma: no cover - dolfinx missing
+                    mod = None
         if mod is not None:
             out[name] = str(getattr(mod, "__version__", "?"))
     return out

@@ -31,14 +31,8 @@ import traceback  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
-__all__ = ["RUN_VALUES", "TRAVELING_VALUES", "SETTLED_FRACTION", "SETTLED_MIN_ROWS", "run_point", "settled_means",
-           "main"]
+__all__ = ["SETTLED_FRACTION", "SETTLED_MIN_ROWS", "run_point", "settled_means", "main"]
 
-#: Values of a time-dependent point in results.csv (from its summary.json, then the settled means).
-RUN_VALUES = ("t", "area", "perimeter", "xc", "vx", "vy", "settled_t0", "settled_area", "settled_perimeter",
-              "settled_vx", "settled_vy")
-#: Values of a traveling-domain point.
-TRAVELING_VALUES = ("s0", "k", "area", "perimeter", "iterations", "converged")
 #: The settled means are taken over the last part of the run, t >= (1 - SETTLED_FRACTION) T ...
 SETTLED_FRACTION = 0.5
 #: ... when the run reached T and that window holds at least this many diagnostics rows.
@@ -153,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run_dir", type=Path)
     ap.add_argument("--resume", action="store_true", help="continue from run_dir/checkpoint.npz")
     args = ap.parse_args(argv)
+    # the engine stops a point with SIGINT: a process started in the background inherits it ignored
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _sigterm)
     _stop_with_parent()
     import fem_cell  # noqa: F401  (threads, caches, logging before numba/DOLFINx)

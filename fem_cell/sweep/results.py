@@ -2,8 +2,7 @@
 
 Columns: ``point``, one per axis (named by its key, e.g. ``model.beta``),
 ``status``, ``wall_time_s``, the values of the sweep's kind
-(:data:`~fem_cell.sweep.point.RUN_VALUES` or
-:data:`~fem_cell.sweep.point.TRAVELING_VALUES`), ``message``. Numbers are
+:data:`RUN_VALUES` or :data:`TRAVELING_VALUES`, ``message``. Numbers are
 written by ``repr`` (exact round trip); a missing value is an empty cell.
 """
 
@@ -15,10 +14,15 @@ import os
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from .point import RUN_VALUES, TRAVELING_VALUES
 from .spec import Sweep, format_value
 
-__all__ = ["FINISHED", "columns", "make_row", "ResultsFile", "read_results"]
+__all__ = ["FINISHED", "RUN_VALUES", "TRAVELING_VALUES", "columns", "make_row", "ResultsFile", "read_results"]
+
+#: Values of a time-dependent point (from its summary.json, then the settled means of :mod:`.point`).
+RUN_VALUES = ("t", "area", "perimeter", "xc", "vx", "vy", "settled_t0", "settled_area", "settled_perimeter",
+              "settled_vx", "settled_vy")
+#: Values of a traveling-domain point.
+TRAVELING_VALUES = ("s0", "k", "area", "perimeter", "iterations", "converged")
 
 #: Statuses of a point that a rerun of the sweep keeps; any other status (interrupted, error, crashed) reruns.
 FINISHED = ("ok", "failed")
