@@ -42,8 +42,8 @@ CI = bool(os.environ.get("CI"))
 SCENES = Path(__file__).resolve().parent / "scenes"
 BETAS = [2.0, 10.0] if CI else [1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.5, 14.0,
                                  15.0, 16.5, 18.0, 20.0]
-TRAVELING_M = 40 if CI else 120  # mesh size = 1.1 x diameter / M (paper: 210)
-TRAVELING_N = 300 if CI else 1000  # points on the half boundary of the shape step (paper: 2000)
+TRAVELING_M = 40 if CI else 80  # mesh size = 1.1 x diameter / M (paper: 210)
+TRAVELING_N = 300 if CI else 600  # points on the half boundary of the shape step (paper: 2000)
 RUN_BETAS = [10.0] if CI else [5.0, 10.0, 20.0]  # time-dependent runs (each must be in BETAS)
 T = 0.02 if CI else 2.0  # their end time (the seed shapes settle by t ~ 1 at beta = 5)
 WINDOW = 1.5  # half-width of the grid window that follows the cell (radius <= 0.74 at beta <= 20)
