@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -31,7 +32,7 @@ import numpy as np
 from .errors import FemCellError, SceneError
 from .io import iter_pvd
 
-__all__ = ["Frame", "load_frames", "render_run", "require_pyvista"]
+__all__ = ["Frame", "load_frames", "render_run", "require_pyvista", "check_import_order"]
 
 log = logging.getLogger(__name__)
 
@@ -81,6 +82,18 @@ def require_pyvista(gif: bool = False):
             raise FemCellError(f"crawl.gif needs imageio ({exc}); install the demo extra: "
                                "pip install -e '.[demo]'") from None
     return pyvista
+
+
+def check_import_order(modules: list[str] | None = None) -> None:
+    """Refuse to render when DOLFINx was imported before VTK: VTK would abort the process (std::regex).
+
+    ``modules``: module names in import order (default: ``sys.modules``, which keeps that order).
+    """
+    names = list(sys.modules) if modules is None else list(modules)
+    if "dolfinx" in names and "vtkmodules.vtkCommonCore" in names \
+            and names.index("dolfinx") < names.index("vtkmodules.vtkCommonCore"):
+        raise FemCellError("this process imported DOLFINx before VTK, and VTK aborts when it draws then; "
+                           "import fem_cell.fe (or pyvista) before dolfinx, or run `fem-cell view DIR` on its own")
 
 
 def _series(pvd: Path) -> list[tuple[float, Path]]:
@@ -290,6 +303,7 @@ def render_run(run_dir: str | Path, png: bool = True, gif: bool = True, fps: flo
     pv = require_pyvista(gif=gif)
     from vtkmodules.vtkCommonCore import vtkLogger
 
+    check_import_order()
     run_dir = Path(run_dir)
     frames, boundaries = load_frames(run_dir)
     # Without a display VTK tries X first and warns before it renders off-screen (EGL) as asked.

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 
 import numpy as np
@@ -91,8 +92,13 @@ def test_view_draws_png_and_gif_of_a_tiny_run(tmp_path, scenes_dir, capsys):
     for _, f in iter_pvd(out / "boundary.pvd"):
         assert len(meshio.read(f).cells_dict["line"]) == pv.read(f).n_cells > 10
 
+    # `fem-cell view` in a process that loaded the FE solver first: fem_cell.fe imports VTK before DOLFINx
+    # (the other order aborts VTK's scalar bar in std::regex)
     (out / "cell.png").unlink()
-    assert main(["view", str(out), "--no-gif"]) == 0
+    code = ("import sys, fem_cell.fe.actin; from fem_cell.cli import main; "
+            f"sys.exit(main(['view', {str(out)!r}, '--no-gif']))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
     _check_png(out / "cell.png")
 
 
@@ -102,6 +108,16 @@ def test_view_without_pyvista_says_so_in_one_line(tmp_path, capsys, monkeypatch)
     err = capsys.readouterr().err.strip()
     assert err.startswith("fem-cell: error: drawing a run needs pyvista") and "[demo]" in err
     assert len(err.splitlines()) == 1
+
+
+def test_view_refuses_a_process_that_imported_dolfinx_before_vtk():
+    from fem_cell.errors import FemCellError
+    from fem_cell.view import check_import_order
+
+    check_import_order()  # this process: fem_cell.fe imported pyvista first
+    check_import_order(["numpy", "vtkmodules.vtkCommonCore", "dolfinx"])
+    with pytest.raises(FemCellError, match="imported DOLFINx before VTK"):
+        check_import_order(["numpy", "dolfinx", "vtkmodules.vtkCommonCore"])
 
 
 def test_view_of_a_folder_without_fields_is_bad_input(tmp_path, capsys):

@@ -12,6 +12,9 @@
 
 from __future__ import annotations
 
+# First: the adapter imports VTK (pyvista) before DOLFINx, which every FE module below imports; the other
+# order makes VTK abort in std::regex (scalar bars) once both are loaded.
+from . import dolfinx_compat  # noqa: F401, I001
 from ..scene import Scene
 from .stepper import FEStepper, load_stepper
 
