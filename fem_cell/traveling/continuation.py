@@ -285,6 +285,10 @@ def newton_fixed_point(tmap: CosineMap, a0: NDArray[np.float64], tol: float = 1e
         again = newton_fixed_point(tmap, a, tol, max_it, eps, freeze=True)
         again.residuals[:0] = residuals
         again.evaluations = tmap.evaluations - ev0
+        if not np.all(np.isfinite(again.jacobian)) and np.all(np.isfinite(jac)):
+            # converged at once on the new mesh: the Jacobian of the first mesh is as good (O(h^2) apart)
+            again.jacobian = jac
+            again.contraction = float(np.abs(np.linalg.eigvals(jac + np.eye(len(a)))).max())
         return again
     contraction = float(np.abs(np.linalg.eigvals(jac + np.eye(len(a)))).max()) if np.all(np.isfinite(jac)) \
         else math.nan
@@ -494,6 +498,7 @@ def continue_branch(params: ModelParams, key: str, start: float, stop: float, *,
 
 def run_continuation(scene: Any, spec: str, points: int | None = None, step: float | None = None,
                      out_dir: str | None = "out_branch", progress: bool | None = None,
+                     stability_mesh: float | None = None,
                      **options: Any) -> Branch:
     """``fem-cell traveling --continue KEY=A:B``: the branch from a scene's parameters and settings.
 
@@ -507,6 +512,9 @@ def run_continuation(scene: Any, spec: str, points: int | None = None, step: flo
         Equally spaced points, or the parameter step.
     out_dir : path or None
         Where branch.csv, branch.png, shapes.png, summary.json go.
+    stability_mesh : float, optional
+        Also the leading eigenvalues at every point (:func:`.stability.branch_stability_hook`) with this
+        triangle size.
     **options
         :class:`TravelingSettings` fields overriding the scene's.
 
@@ -529,6 +537,12 @@ def run_continuation(scene: Any, spec: str, points: int | None = None, step: flo
     base = scene.params if scene is not None else ModelParams()
     st = settings_from_scene(scene, "fixed-point", **{"mesher": "mapped", **options})
     on_point = None
+    if stability_mesh is not None:
+        if not stability_mesh > 0:
+            raise SceneError(f"--stability-mesh {stability_mesh}: must be > 0")
+        from .stability import branch_stability_hook
+
+        on_point = branch_stability_hook(stability_mesh)
     total = points if points is not None else (int(math.ceil((b - a) / step - 1e-9)) + 1 if step else 20)
     t0 = time.perf_counter()
     with tqdm(total=total, desc=f"branch in {key}", unit="pt",

@@ -1,0 +1,117 @@
+"""Linear stability of the traveling domain in the moving frame: exact circle spectrum, translations, Jacobian."""
+
+import math
+
+import numpy as np
+import pytest
+
+import fem_cell  # noqa: F401
+from fem_cell.cli import main
+from fem_cell.model import ModelParams
+from fem_cell.traveling.fixedpoint import TravelingSettings, iterate
+from fem_cell.traveling.shooting import solve_shape
+from fem_cell.traveling.stability import MODES_N, MovingFrameProblem, spectrum
+
+PARAMS = ModelParams()
+
+
+@pytest.fixture(scope="module")
+def circle_spectrum():
+    """Without the flux term the traveling domain is the circle C2/R = A(P), k = B(P)."""
+    p = ModelParams(terms=("protrusion", "curvature"))
+    shape = solve_shape(lambda phi: 0.0 * np.asarray(phi), p, n=600)
+    pr = MovingFrameProblem(p, shape, 0.1)
+    return p, shape, pr, spectrum(pr)
+
+
+def test_circle_spectrum_is_exact(circle_spectrum):
+    """Normal displacement eps cos(n theta) of the circle: kappa changes by (n^2 - 1) eps/R^2 and (n = 0 only) the
+    perimeter by 2 pi eps, so lambda_n = -C2 (n^2 - 1)/R^2 (n >= 1) and lambda_0 = C2/R^2 - 16 pi beta/P^3
+    (A(P) = 4 beta/P^2 - Vd/2). The boundary geometry is spectral, so the only errors are the shape step
+    (1e-11) and the central differences (delta^2): measured 1e-7 relative."""
+    p, shape, pr, sp = circle_spectrum
+    R, P = shape.s0 / math.pi, 2 * shape.s0
+    assert pr.M >= 20
+    for n in MODES_N:
+        exact = p.C2 / R**2 - 16 * math.pi * p.beta / P**3 if n == 0 else -p.C2 * (n * n - 1) / R**2
+        for par in (("even",) if n == 0 else ("even", "odd")):
+            lam = sp.leading[(n, par)].eigenvalue
+            assert abs(lam.imag) < 1e-6 * max(1.0, abs(exact))
+            if n == 1:
+                assert abs(lam.real) < 1e-5, (n, par, lam)
+            else:
+                assert lam.real == pytest.approx(exact, rel=1e-5), (n, par, lam, exact)
+    assert sp.stable
+
+
+@pytest.fixture(scope="module")
+def flux_problem():
+    h = 0.08
+    r = iterate(PARAMS, TravelingSettings(mode="fixed-point", mesh_size=h, n=600, tol=1e-10))
+    pr = MovingFrameProblem(PARAMS, r.shape, h)
+    return r, pr, spectrum(pr)
+
+
+def test_translations_are_neutral_and_the_rest_decays(flux_problem):
+    """With b responding: the two translations (mode 1 even = x, odd = y) are neutral up to the discretisation
+    (measured 6e-4 at h = 0.05, against lambda_2 = -18.6), every other mode decays."""
+    _, pr, sp = flux_problem
+    lam2 = sp.leading[(2, "even")].eigenvalue.real
+    assert lam2 < -10
+    assert {m.parity for m in sp.translations} == {"even", "odd"}
+    for m in sp.translations:
+        assert abs(m.eigenvalue) < 1e-3 * abs(lam2), m
+    assert sp.stable
+    # every mode n = 0..8 (and both parities for n >= 1) is found, in order of n
+    for n in MODES_N:
+        assert (n, "even") in sp.leading and (n == 0 or (n, "odd") in sp.leading), n
+    reals = [sp.leading[(n, "even")].eigenvalue.real for n in range(2, 9)]
+    assert all(b < a for a, b in zip(reals, reals[1:])), reals
+    # the cos and sin modes of each n are nearly degenerate on the nearly circular cell
+    for n in range(2, 9):
+        e, o = sp.leading[(n, "even")].eigenvalue, sp.leading[(n, "odd")].eigenvalue
+        assert abs(e - o) <= 1e-2 * abs(e), (n, e, o)
+    # the traveling domain is a steady state of the linearised problem's discretisation up to O(h)
+    assert sp.equilibrium_residual[0] < 0.02 * pr.k and sp.equilibrium_residual[1] < 1e-9
+
+
+def test_b_columns_match_central_differences(flux_problem):
+    """The b columns of E_u are the assembled Jacobian (interior and flux rows); E is quadratic in b, so central
+    differences of the residual reproduce them to round-off."""
+    _, pr, _ = flux_problem
+    A, _ = pr.matrices()
+    z, b = pr.base()
+    zt, bd = np.zeros(pr.M), np.zeros(pr.n_int)
+    rng = np.random.default_rng(1)
+    for j in rng.choice(pr.n_int, 4, replace=False):
+        e = np.zeros(pr.n_int)
+        e[j] = 0.5
+        col = (pr.residual(z, b + e, zt, bd) - pr.residual(z, b - e, zt, bd)) / 1.0
+        assert np.allclose(col, A[:, pr.M + j], rtol=1e-8, atol=1e-9 * np.abs(A[:, pr.M + j]).max()), j
+
+
+def test_difference_step_converges_at_second_order(flux_problem):
+    """The zeta columns by central differences: the eigenvalues at delta = 1e-4 s0 and 1e-5 s0 differ from those
+    at the default 1e-6 s0 by a factor 100 apart (order 2); at the default the delta^2 error is ~1e-8."""
+    r, pr, sp = flux_problem
+    far, near = spectrum(pr, delta=1e-4 * r.s0), spectrum(pr, delta=1e-5 * r.s0)
+    for key in ((0, "even"), (2, "even"), (3, "odd"), (8, "even")):
+        ref = sp.leading[key].eigenvalue.real
+        d1, d2 = abs(far.leading[key].eigenvalue.real - ref), abs(near.leading[key].eigenvalue.real - ref)
+        order = math.log10(d1 / d2)
+        assert order >= 1.8 and d2 <= 1e-5 * abs(ref), (key, d1, d2, order)
+
+
+def test_cli_stability(tmp_path, capsys):
+    out = tmp_path / "st"
+    rc = main(["traveling", "--stability", "--stability-mesh", "0.08", "--set", "traveling.mesh_size=0.08",
+               "--set", "traveling.n=400", "--set", "output.fields=false", "--set", "output.plots=false",
+               "--out", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "| 2 |" in text and "stable" in text
+    for name in ("stability.csv", "stability.json", "spectrum.png"):
+        assert (out / name).is_file()
+    assert main(["traveling", "--stability", "--stability-mesh", "-1", "--set", "traveling.mesh_size=0.08",
+                 "--set", "traveling.n=400", "--set", "output.fields=false", "--set", "output.plots=false",
+                 "--out", str(out)]) == 2
