@@ -84,7 +84,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "radius": Key("float", 0.5, "circle radius", **POSITIVE),
         "a": Key("float", 0.4, "ellipse semi-axis along x", **POSITIVE),
         "b": Key("float", 0.7, "ellipse semi-axis along y", **POSITIVE),
-        "file": Key("path", None, "polygon file, 'x, y' per line, first point repeated at the end", optional=True),
+        "file": Key("path", None, "polygon file, 'x, y' per line (closed implicitly if the last point is not the first)", optional=True),
         "n_points": Key("int", 2000, "points sampled on a parametric shape", check=lambda n: n >= 16,
                         allowed="an integer >= 16"),
     },
@@ -386,7 +386,7 @@ def scene_from_dict(raw: dict, source: str = "<dict>", base_dir: Path | None = N
     if kind == "polygon":
         if shape["file"] is None:
             raise SceneError(f"{source}: shape.file: required when shape.kind = 'polygon' "
-                             "(a text file of 'x, y' lines, first point repeated at the end)")
+                             "(a text file of 'x, y' lines)")
         path = Path(shape["file"])
         if not path.is_absolute():
             path = (base_dir or Path.cwd()) / path

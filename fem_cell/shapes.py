@@ -2,8 +2,9 @@
 
 A shape is returned as a closed polygon: an ``(N, 2)`` array of vertices,
 counter-clockwise, *without* repeating the first vertex. Polygon files, on
-the other hand, list ``x, y`` per line and must repeat the first point at the
-end, so that an accidentally truncated file is caught as "open".
+the other hand, list ``x, y`` per line; the first point may be repeated at
+the end, and a list that does not repeat it is closed implicitly (as
+matplotlib, shapely and gmsh's curve loops do), which the log says.
 
 The paper's parametrisations (section 3)::
 
@@ -17,11 +18,14 @@ with the centre c = (1.5, 1.5) for the peanut and the petal as printed.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "SHAPE_KINDS",
@@ -166,15 +170,15 @@ def self_intersections(pts: NDArray[np.float64], max_report: int = 1) -> list[tu
 
 
 class PolygonFileError(ValueError):
-    """A polygon file is missing, malformed, open or self-intersecting."""
+    """A polygon file is missing, malformed, degenerate or self-intersecting."""
 
 
 def read_polygon_file(path: str | Path) -> NDArray[np.float64]:
     """Read a closed polygon from a text file of ``x, y`` lines.
 
     Blank lines and lines starting with ``#`` are ignored; the separator is a
-    comma or white space. The last point must repeat the first (the file
-    describes a closed curve). Returns the vertices counter-clockwise,
+    comma or white space. The last point may repeat the first; if it does
+    not, the polygon is closed implicitly (logged). Returns the vertices counter-clockwise,
     without the repeated point.
 
     Raises
@@ -202,19 +206,17 @@ def read_polygon_file(path: str | Path) -> NDArray[np.float64]:
             raise PolygonFileError(f"{path}:{lineno}: coordinates must be finite, got {raw.strip()!r}")
         pts.append(xy)
         lines.append(lineno)
-    if len(pts) < 4:
-        raise PolygonFileError(
-            f"{path}: a closed polygon needs at least 3 distinct points plus the first repeated at the end; "
-            f"got {len(pts)} point(s)"
-        )
     arr = np.array(pts)
-    scale = max(float(np.ptp(arr, axis=0).max()), 1e-300)
-    if np.linalg.norm(arr[-1] - arr[0]) > 1e-9 * scale:
-        raise PolygonFileError(
-            f"{path}:{lines[-1]}: the polygon is open: its last point {tuple(arr[-1])} differs from its first "
-            f"{tuple(arr[0])} (line {lines[0]}); repeat the first point at the end to close it"
-        )
-    arr = arr[:-1]
+    scale = max(float(np.ptp(arr, axis=0).max()), 1e-300) if len(arr) else 1.0
+    if len(arr) and np.linalg.norm(arr[-1] - arr[0]) <= 1e-9 * scale:
+        arr = arr[:-1]  # the first point repeated at the end: drop the copy (lines keeps its line)
+    elif len(arr):
+        # an open vertex list is closed implicitly, as matplotlib, shapely and gmsh's curve loops do
+        log.warning("%s: the last point %s differs from the first %s: closing the polygon implicitly", path,
+                 tuple(arr[-1]), tuple(arr[0]))
+        lines.append(lines[0])  # the closing edge ends at the first point's line
+    if len(arr) < 3:
+        raise PolygonFileError(f"{path}: a polygon needs at least 3 distinct points; got {len(arr)}")
     seg = np.linalg.norm(np.roll(arr, -1, axis=0) - arr, axis=1)
     if np.any(seg <= 1e-12 * scale):
         k = int(np.argmax(seg <= 1e-12 * scale))

@@ -94,8 +94,18 @@ def test_polygon_ok(write_scene, tmp_path):
     assert polygon_area(s.polygon) == pytest.approx(0.25)  # reoriented counter-clockwise
 
 
+def test_open_polygon_is_closed_implicitly_and_logged(write_scene, tmp_path, caplog):
+    """A vertex list without the repeated first point is the same square, and the log says it was closed."""
+    closed = load_scene(_polygon(write_scene, tmp_path, "0, 0\n0.5, 0\n0.5, 0.5\n0, 0.5\n0, 0\n")).polygon
+    with caplog.at_level("WARNING", logger="fem_cell.shapes"):
+        s = load_scene(_polygon(write_scene, tmp_path, "0, 0\n0.5, 0\n0.5, 0.5\n0, 0.5\n"))
+    np.testing.assert_array_equal(s.polygon, closed)
+    assert "closing the polygon implicitly" in caplog.text and "poly.txt" in caplog.text
+    with pytest.raises(SceneError, match=r"poly\.txt: the polygon intersects itself: the edge from line 2 to 3 crosses the edge from line 4 to 1"):
+        load_scene(_polygon(write_scene, tmp_path, "0, 0\n0.5, 0\n0, 0.5\n0.5, 0.5\n"))
+
+
 @pytest.mark.parametrize("body,pattern", [
-    ("0, 0\n0.5, 0\n0.5, 0.5\n0, 0.5\n", r"poly\.txt:4: the polygon is open"),
     ("0, 0\n0.5, 0.5\n0.5, 0\n0, 0.5\n0, 0\n", r"poly\.txt: the polygon intersects itself: the edge from line 1"),
     ("0, 0\n0.5, 0\nzero, 0.5\n0, 0\n", r"poly\.txt:3: expected two numbers"),
     ("0, 0\n0.5, 0\n0, 0\n", r"needs at least 3 distinct points"),
