@@ -56,28 +56,39 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _num(v, fmt: str = ".6g") -> str:
+    return "n/a" if v is None else format(v, fmt)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    from .io import find_checkpoint
     from .timeloop import run
 
     scene = _scene(args)
     if args.method:
         scene = scene.with_changes(**{"method.name": args.method})
     out = Path(args.out or args.resume or scene["output.dir"])
-    ck = out / "checkpoint.npz"
-    if args.resume and not ck.is_file():
-        raise SceneError(f"--resume {out}: no checkpoint.npz there to resume from")
     mod = _solver_module(scene.method)
+    ck = None
     if args.resume:
+        ck, data = find_checkpoint(out)
         if not hasattr(mod, "load_stepper"):
             raise SceneError(f"--resume: the {scene.method} solver cannot resume from a checkpoint")
+        t_ck = float(data["t"])
+        if t_ck >= scene.T * (1 - 1e-9):
+            print(f"fem-cell run: the run in {out}/ is complete (t = {t_ck:.6g}, time.T = {scene.T:.6g}); to carry "
+                  f"it on, give a later end time, e.g. --set time.T={2 * t_ck:.6g}")
+            return 0
         stepper = mod.load_stepper(scene, ck)
     else:
         stepper = mod.make_stepper(scene)
-    print(f"fem-cell run: {scene.source}, method {scene.method}, T = {scene.T:.6g} -> {out}/")
-    summary = run(scene, stepper, out, resume=bool(args.resume))
-    print(f"done: t = {summary['t']:.6g}, area = {summary['area']:.6g}, perimeter = {summary['perimeter']:.6g}, "
-          f"vx = {summary['vx']:.6g}, vy = {summary['vy']:.3g} ({summary['steps']} steps, "
-          f"{summary['wall_time_s']:.1f} s)")
+    print(f"fem-cell run: {scene.source}, method {scene.method}, T = {scene.T:.6g} -> {out}/"
+          + (f" (resumed at t = {stepper.t:.6g})" if args.resume else ""))
+    summary = run(scene, stepper, out, resume=bool(args.resume), checkpoint=ck)
+    w = summary["velocity_window"]
+    print(f"done: t = {_num(summary['t'])}, area = {_num(summary['area'])}, perimeter = {_num(summary['perimeter'])}, "
+          f"vx = {_num(summary['vx'])}, vy = {_num(summary['vy'], '.3g')} (slope over t in [{_num(w['t0'], '.4g')}, "
+          f"{_num(w['t1'], '.4g')}]) ({summary['steps']} steps, {summary['wall_time_s']:.1f} s)")
     stages = summary.get("stage_times_s") or {}
     total = sum(stages.values())
     if total > 0:

@@ -1,4 +1,4 @@
-"""Exceptions that end a run with one clear message (the CLI maps them to exit codes)."""
+"""Exceptions that end a run with one clear message (the CLI maps them to exit codes: 2 bad input, 3 stopped)."""
 
 from __future__ import annotations
 
@@ -28,3 +28,20 @@ class SolverFailure(FemCellError):
         super().__init__(message)
         self.t = t
         self.step = step
+
+
+class CheckpointError(FemCellError):
+    """A checkpoint (or the run folder to resume) is missing, truncated or damaged. Exit code 2."""
+
+    exit_code = 2
+
+
+class RunInterrupted(FemCellError):
+    """SIGTERM or SIGINT stopped a run after a whole step: checkpoint and summary are written. Exit code 3."""
+
+    exit_code = 3
+
+    def __init__(self, message: str, signal_name: str, t: float | None = None):
+        super().__init__(message)
+        self.signal_name = signal_name
+        self.t = t

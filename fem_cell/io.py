@@ -6,7 +6,16 @@ All writers flush as they go, so a run that stops leaves readable files:
 * :func:`write_summary` -- JSON with the final state, settings and versions;
 * :func:`write_polyline_vtu` -- a closed boundary polygon as VTK line segments;
 * :func:`write_image_vti` -- grid fields (psi, ...) as VTK ImageData;
-* :class:`PVDCollection` -- a ParaView ``.pvd`` time series, rewritten after each entry.
+* :class:`PVDCollection` -- a ParaView ``.pvd`` time series, rewritten after each entry;
+* :func:`write_checkpoint`, :func:`read_checkpoint` -- a solver state as ``.npz``, the previous one kept;
+* :func:`truncate_diagnostics`, :func:`rebuild_collections` -- a resumed run's files cut back to its checkpoint.
+
+Whole files (summary, collections, field files, checkpoints) are written to a
+temporary file in the same folder and renamed over the target
+(:func:`atomic_write`): a run killed at any moment leaves either the old or
+the new file, never half of one. A collection ``NAME.pvd`` lists the files
+``NAME_NNNN.ext`` (NNNN the output index), which is what
+:func:`rebuild_collections` relies on.
 
 No VTK or DOLFINx is needed here: the files are plain XML.
 """
@@ -14,16 +23,24 @@ No VTK or DOLFINx is needed here: the files are plain XML.
 from __future__ import annotations
 
 import base64
+import contextlib
 import csv
+import io
 import json
+import logging
 import math
+import os
 import platform
+import re
 import struct
 import sys
+import zipfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
+
+from .errors import CheckpointError
 
 __all__ = [
     "DiagnosticsWriter",
@@ -33,9 +50,49 @@ __all__ = [
     "write_polyline_vtu",
     "write_image_vti",
     "PVDCollection",
+    "atomic_write",
+    "write_checkpoint",
+    "read_checkpoint",
+    "CheckpointError",
+    "truncate_diagnostics",
+    "rebuild_collections",
 ]
 
+log = logging.getLogger(__name__)
+
 BASE_COLUMNS = ("t", "area", "perimeter", "xc", "yc", "vx", "vy")
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path, mode: str = "w", fsync: bool = False):
+    """Open a temporary file beside ``path``; on success rename it over ``path`` (atomic on POSIX).
+
+    Yields the temporary path (``mode=None``: the caller writes it) or an
+    open file. On an exception the temporary file is removed and ``path``
+    is left as it was.
+    """
+    path = Path(path)
+    # the suffix is kept last so that writers that add one (numpy's .npz) write this very name
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    try:
+        if mode is None:
+            yield tmp
+        else:
+            with open(tmp, mode) as f:
+                yield f
+                if fsync:
+                    f.flush()
+                    os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def _write_text(path: Path, text: str) -> None:
+    with atomic_write(path) as f:
+        f.write(text)
 
 
 class DiagnosticsWriter:
@@ -151,9 +208,7 @@ def _jsonable(v: Any) -> Any:
 def write_summary(path: str | Path, summary: Mapping[str, Any]) -> Path:
     """Write ``summary`` as indented JSON (non-finite numbers become null)."""
     path = Path(path)
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(_jsonable(dict(summary)), indent=2) + "\n")
-    tmp.replace(path)  # atomic: a reader never sees half a file
+    _write_text(path, json.dumps(_jsonable(dict(summary)), indent=2) + "\n")
     return path
 
 
@@ -223,7 +278,7 @@ def write_polyline_vtu(path: str | Path, polygon: np.ndarray, point_data: Mappin
             body.append(_data_array(name, values))
         body.append("</PointData>\n")
     body.append("</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
-    path.write_text("".join(body))
+    _write_text(path, "".join(body))
     return path
 
 
@@ -245,7 +300,7 @@ def write_image_vti(path: str | Path, origin: Sequence[float], spacing: float, f
     for name, a in fields.items():
         body.append(_data_array(name, np.asarray(a, dtype=float).T.ravel()))
     body.append("</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n")
-    path.write_text("".join(body))
+    _write_text(path, "".join(body))
     return path
 
 
@@ -267,7 +322,7 @@ class PVDCollection:
         lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "<Collection>"]
         lines += [f'<DataSet timestep="{t!r}" part="0" file="{f}"/>' for t, f in self.entries]
         lines += ["</Collection>", "</VTKFile>", ""]
-        self.path.write_text("\n".join(lines))
+        _write_text(self.path, "\n".join(lines))
 
 
 def iter_pvd(path: str | Path) -> Iterable[tuple[float, Path]]:
@@ -277,3 +332,161 @@ def iter_pvd(path: str | Path) -> Iterable[tuple[float, Path]]:
     path = Path(path)
     for ds in ET.parse(path).getroot().iter("DataSet"):
         yield float(ds.get("timestep")), path.parent / ds.get("file")
+
+
+# --- checkpoints and resuming ------------------------------------------------------------------------------------
+
+#: The checkpoint before the last one, kept so that a damaged last one still leaves a state to resume from.
+PREVIOUS_SUFFIX = "_prev"
+
+
+def previous_checkpoint(path: str | Path) -> Path:
+    """Where the checkpoint before ``path`` is kept: ``checkpoint.npz`` -> ``checkpoint_prev.npz``."""
+    path = Path(path)
+    return path.with_name(path.stem + PREVIOUS_SUFFIX + path.suffix)
+
+
+def write_checkpoint(path: str | Path, save: Any, extra: Mapping[str, Any] | None = None) -> Path:
+    """Write a checkpoint atomically and keep the one it replaces as :func:`previous_checkpoint`.
+
+    Parameters
+    ----------
+    path : path
+        The checkpoint, ``.npz``.
+    save : callable
+        ``save(tmp_path)`` writes the solver's state as ``.npz`` (a stepper's
+        ``save_state``).
+    extra : mapping, optional
+        Arrays added to the same file (the time loop's own state).
+    """
+    path = Path(path)
+    with atomic_write(path, mode=None) as tmp:
+        save(tmp)
+        if extra:
+            with zipfile.ZipFile(tmp, "a") as z:
+                for k, v in extra.items():
+                    buf = io.BytesIO()
+                    np.lib.format.write_array(buf, np.asarray(v), allow_pickle=False)
+                    z.writestr(f"{k}.npy", buf.getvalue())
+        with open(tmp, "rb+") as f:  # on disk before it replaces the old one
+            os.fsync(f.fileno())
+        if path.exists():
+            os.replace(path, previous_checkpoint(path))
+    return path
+
+
+def read_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
+    """Every array of a checkpoint, read and CRC-checked; :class:`CheckpointError` if it is not whole."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
+        raise CheckpointError(f"{path}: unreadable ({type(exc).__name__}: {exc})") from None
+    missing = {"t", "steps"} - set(data)
+    if missing:
+        raise CheckpointError(f"{path}: not a fem_cell checkpoint (no {', '.join(sorted(missing))})")
+    return data
+
+
+def find_checkpoint(out_dir: str | Path, name: str = "checkpoint.npz") -> tuple[Path, dict[str, np.ndarray]]:
+    """The checkpoint to resume ``out_dir`` from: the last one, or the previous one (with a warning) if the
+    last is damaged. :class:`CheckpointError` (one line) when neither is readable."""
+    path = Path(out_dir) / name
+    prev = previous_checkpoint(path)
+    try:
+        return path, read_checkpoint(path)
+    except CheckpointError as exc:
+        if not prev.is_file():
+            if not path.exists():
+                raise CheckpointError(f"{out_dir}: no {name} there to resume from") from None
+            raise CheckpointError(f"{exc}; and there is no previous checkpoint {prev.name}") from None
+        try:
+            data = read_checkpoint(prev)
+        except CheckpointError as exc2:
+            raise CheckpointError(f"{exc}; the previous checkpoint too: {exc2}") from None
+        log.warning("%s; resuming from the previous checkpoint %s (t = %.6g)", exc, prev.name, float(data["t"]))
+        return prev, data
+
+
+def truncate_diagnostics(path: str | Path, steps: int) -> dict[str, float] | None:
+    """Cut ``diagnostics.csv`` back to the rows of steps ``<= steps`` (a resumed run's checkpoint).
+
+    Rows written after the checkpoint, and a last row cut short by a kill
+    (no line end, or the wrong number of fields), are dropped; the file is
+    rewritten atomically. Returns the last row kept (``{column: value}``,
+    empty cells NaN), or ``None`` if none is left.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return None
+    text = path.read_text()
+    lines = text.split("\n")
+    if not lines or not lines[0]:
+        return None
+    header = next(csv.reader([lines[0]]))
+    if "steps" not in header:
+        raise CheckpointError(f"{path}: no 'steps' column to match the checkpoint with")
+    js = header.index("steps")
+    keep, last = [lines[0]], None
+    for line in lines[1:-1]:  # the piece after the last line end is incomplete (or empty)
+        fields = next(csv.reader([line])) if line else []
+        if len(fields) != len(header):
+            continue
+        try:
+            values = [float(v) if v != "" else math.nan for v in fields]
+        except ValueError:
+            continue
+        if values[js] <= steps:
+            keep.append(line)
+            last = dict(zip(header, values))
+    _write_text(path, "\n".join(keep) + "\n")
+    if last is not None:
+        last["steps"] = int(last["steps"])
+    return last
+
+
+_INDEXED = re.compile(r"^(?P<name>.+)_(?P<index>\d{4,})\.(?P<ext>[A-Za-z0-9]+)$")
+
+
+def rebuild_collections(fields_dir: str | Path, times: Sequence[float],
+                        locations: Mapping[str, Path] | None = None) -> dict[str, int]:
+    """Rewrite every collection of a resumed run from the field files on disk up to its checkpoint.
+
+    Files ``NAME_NNNN.ext`` with ``NNNN < len(times)`` are listed in
+    ``NAME.pvd`` at ``times[NNNN]`` (in ``fields_dir``, or where
+    ``locations[NAME]`` says); those with a larger index were written after
+    the checkpoint and are deleted (the resumed run writes them again), as
+    are temporary files a kill left behind.
+
+    Returns
+    -------
+    dict
+        ``{collection name: number of entries}``.
+    """
+    fields_dir = Path(fields_dir)
+    locations = dict(locations or {})
+    groups: dict[str, list[tuple[int, Path]]] = {p.stem: [] for p in fields_dir.glob("*.pvd")}
+    groups.update({name: [] for name, loc in locations.items() if Path(loc).exists()})
+    for dirpath in {fields_dir, *(Path(p).parent for p in locations.values())}:
+        for f in dirpath.glob(".*.tmp*"):
+            f.unlink()
+    for f in sorted(fields_dir.iterdir()):
+        m = _INDEXED.match(f.name)
+        if m is None or f.suffix == ".pvd":
+            continue
+        i = int(m["index"])
+        if i >= len(times):
+            f.unlink()
+            continue
+        groups.setdefault(m["name"], []).append((i, f))
+    counts = {}
+    for name, files in groups.items():
+        pvd = PVDCollection(locations.get(name, fields_dir / f"{name}.pvd"))
+        for i, f in sorted(files):
+            pvd.entries.append((float(times[i]), f.resolve().relative_to(pvd.path.resolve().parent).as_posix()))
+        pvd._write()
+        counts[name] = len(files)
+    return counts

@@ -278,9 +278,16 @@ class FDStepper:
         return dict(self._times)
 
     def save_state(self, path: Path) -> None:
-        """``psi``, ``b``, ``t``, ``steps`` and the grid, as npz (read back by :func:`load_stepper`)."""
+        """``psi``, ``b``, ``t``, ``steps``, the grid, and what the next diagnostics row builds on (npz).
+
+        The balances' previous values and the largest b since the last row
+        are saved too, so that a resumed run writes the same rows as one
+        that was never stopped (read back by :func:`load_stepper`).
+        """
+        prev = getattr(self, "_balance_prev", None)
         np.savez(Path(path), psi=self.psi, b=self.b, t=self.t, steps=self.steps,
-                 grid=np.array([self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny]))
+                 grid=np.array([self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny]),
+                 bmax=self._bmax, balance_prev=np.array(prev if prev is not None else [], dtype=float))
 
     def load_state(self, path: Path) -> None:
         """Restore the state written by :meth:`save_state` (same grid)."""
@@ -292,6 +299,10 @@ class FDStepper:
             self.b = z["b"].copy()
             self.t = float(z["t"])
             self.steps = int(z["steps"])
+            if "bmax" in z:
+                self._bmax = float(z["bmax"])
+                prev = z["balance_prev"]
+                self._balance_prev = tuple(float(x) for x in prev) if len(prev) else None
 
     # --- helpers ----------------------------------------------------------------------------------------------
     def _perimeter(self, P_paper: float) -> float:

@@ -27,6 +27,8 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+import signal
+import threading
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -188,10 +190,16 @@ def gmsh_initialize() -> Any:
     import gmsh
 
     if not gmsh.isInitialized():
+        # gmsh's C++ initialisation puts its own handlers on SIGTERM and SIGINT; the time loop's (finish the step,
+        # write a checkpoint) must stay in place, so the Python-level handlers are re-installed after it
+        handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
         try:
             gmsh.initialize(readConfigFiles=False, interruptible=False)
         except TypeError:  # older gmsh without `interruptible`
             gmsh.initialize(readConfigFiles=False)
+        for sig, handler in handlers.items():
+            if handler is not None and threading.current_thread() is threading.main_thread():
+                signal.signal(sig, handler)
         _gmsh_ready = False
     if not _gmsh_ready:
         gmsh.option.setNumber("General.Terminal", 0)

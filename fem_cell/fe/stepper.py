@@ -299,7 +299,9 @@ class FEStepper:
         t0 = time.perf_counter()
         out_dir = Path(out_dir)
         if self._out_pvd is None or self._out_pvd[0] != out_dir:
-            self._out_pvd = (out_dir, PVDCollection(out_dir / "fe_psi.pvd"), PVDCollection(out_dir / "fe_b.pvd"))
+            # index > 0: continue the collections (a resumed run; the time loop rebuilt them up to its checkpoint)
+            self._out_pvd = (out_dir, PVDCollection(out_dir / "fe_psi.pvd", append=index > 0),
+                             PVDCollection(out_dir / "fe_b.pvd", append=index > 0))
         _, pvd_psi, pvd_b = self._out_pvd
         files = []
         f = write_image_vti(out_dir / f"fe_psi_{index:04d}.vti", (self.grid.x0, self.grid.y0), self.h,
@@ -320,31 +322,64 @@ class FEStepper:
         return dict(self._times)
 
     def save_state(self, path: Path) -> None:
-        """psi, grid, t, steps, and b with its dof coordinates and the contour its mesh came from (npz)."""
+        """psi, grid, t, steps, and b with its dof coordinates and the contour its mesh came from (npz).
+
+        Also what the next step and row build on: the step-size cap, the BDF2
+        level ``b^{n-1}`` (on the same mesh) and its step, and the previous
+        diagnostics and mesh balances, so that a resumed run repeats the
+        uninterrupted one to the bit.
+        """
         g = self.grid
         extra: dict[str, Any] = {}
         if self.solver is not None and self.solver.cell_mesh is not None:
-            extra = dict(b=self.solver.b1.x.array.copy(), b_dofs=self.solver.V.tabulate_dof_coordinates()[:, :2],
-                         mesh_contour=self._last.get("mesh_contour", np.zeros((0, 2))))
+            s = self.solver
+            extra = dict(b=s.b1.x.array.copy(), b_dofs=s.V.tabulate_dof_coordinates()[:, :2],
+                         mesh_contour=self._last.get("mesh_contour", np.zeros((0, 2))),
+                         b2=s.b2.x.array.copy(), have_b2=s._have_b2,
+                         dt_prev=s.dt_prev if s.dt_prev is not None else math.nan)
         np.savez(Path(path), psi=self.psi, t=self.t, steps=self.steps,
-                 grid=np.array([g.x0, g.y0, g.h, g.nx, g.ny]), **extra)
+                 grid=np.array([g.x0, g.y0, g.h, g.nx, g.ny]), dt_cap=self._dt_cap,
+                 diag_prev=np.array(self._diag_prev if self._diag_prev else [], dtype=float),
+                 mesh_prev=np.array(self._mesh_prev if self._mesh_prev else [], dtype=float), **extra)
 
     def load_state(self, path: Path) -> None:
-        """Restore a state written by :meth:`save_state`: psi exactly, b by re-meshing the saved contour."""
+        """Restore a state written by :meth:`save_state`: psi exactly, b by re-meshing the saved contour.
+
+        The checkpoint's grid must be the scene's (the same spacing and node
+        counts; with ``grid.follow`` shifted by whole cells), else
+        :class:`~fem_cell.errors.SceneError`.
+        """
         from scipy.spatial import cKDTree
 
         with np.load(Path(path)) as z:
             g = z["grid"]
+            s0 = self.grid
+            shift = (np.array([g[0] - s0.x0, g[1] - s0.y0]) / s0.h) if s0.h > 0 else np.zeros(2)
+            same = (np.isclose(g[2], s0.h, rtol=1e-12, atol=0) and int(g[3]) == s0.nx and int(g[4]) == s0.ny
+                    and (np.allclose(shift, np.round(shift), atol=1e-6) if self.follow else np.allclose(shift, 0)))
+            if not same:
+                raise SceneError(f"{path}: the checkpoint's grid {g.tolist()} (x0, y0, h, nx, ny) differs from the "
+                                 f"scene's {[s0.x0, s0.y0, s0.h, s0.nx, s0.ny]}")
             self.grid = Grid(float(g[0]), float(g[1]), float(g[2]), int(g[3]), int(g[4]))
             self.psi = z["psi"].copy()
             self.t, self.steps = float(z["t"]), int(z["steps"])
+            if "dt_cap" in z:
+                self._dt_cap = float(z["dt_cap"])
+                self._diag_prev = tuple(float(x) for x in z["diag_prev"]) or None
+                self._mesh_prev = tuple(float(x) for x in z["mesh_prev"]) or None
             if self.solver is not None and "b" in z and len(z["mesh_contour"]):
+                s = self.solver
+                self._last["mesh_contour"] = z["mesh_contour"].copy()
                 rb = resample_polygon(z["mesh_contour"], self.mesh_size, thin=0.25 * self.h)
-                self.solver.set_mesh(mesh_polygon(rb, self.mesh_size, order=self.order))
-                x = self.solver.V.tabulate_dof_coordinates()[:, :2]
+                s.set_mesh(mesh_polygon(rb, self.mesh_size, order=self.order))
+                x = s.V.tabulate_dof_coordinates()[:, :2]
                 dist, idx = cKDTree(z["b_dofs"]).query(x)
-                self.solver.b1.x.array[:] = z["b"][idx]
-                self.solver.b.x.array[:] = z["b"][idx]
+                s.b1.x.array[:] = z["b"][idx]
+                s.b.x.array[:] = z["b"][idx]
+                if "b2" in z:
+                    s.b2.x.array[:] = z["b2"][idx]
+                    s._have_b2 = bool(z["have_b2"])
+                    s.dt_prev = None if math.isnan(float(z["dt_prev"])) else float(z["dt_prev"])
                 if dist.max() > 1e-8:
                     log.warning("fe: resumed b by nearest dof (mesh differs by %.3g)", dist.max())
         self._contour_cache = None
