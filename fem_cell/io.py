@@ -455,38 +455,58 @@ def rebuild_collections(fields_dir: str | Path, times: Sequence[float],
                         locations: Mapping[str, Path] | None = None) -> dict[str, int]:
     """Rewrite every collection of a resumed run from the field files on disk up to its checkpoint.
 
-    Files ``NAME_NNNN.ext`` with ``NNNN < len(times)`` are listed in
-    ``NAME.pvd`` at ``times[NNNN]`` (in ``fields_dir``, or where
-    ``locations[NAME]`` says); those with a larger index were written after
-    the checkpoint and are deleted (the resumed run writes them again), as
-    are temporary files a kill left behind.
+    ``times`` are the output times up to the checkpoint. A collection
+    ``NAME.pvd`` (in ``fields_dir``, or where ``locations[NAME]`` says)
+    keeps its entries at those times whose files exist, and gains the files
+    ``NAME_NNNN.ext`` of ``fields_dir`` with ``NNNN < len(times)`` that it
+    lacks (at ``times[NNNN]``). Files written after the checkpoint (an
+    index ``>= len(times)``, or an entry at a later time) are deleted: the
+    resumed run writes them again. So are temporary files a kill left.
 
     Returns
     -------
     dict
         ``{collection name: number of entries}``.
     """
+    import xml.etree.ElementTree as ET
+
     fields_dir = Path(fields_dir)
-    locations = dict(locations or {})
-    groups: dict[str, list[tuple[int, Path]]] = {p.stem: [] for p in fields_dir.glob("*.pvd")}
-    groups.update({name: [] for name, loc in locations.items() if Path(loc).exists()})
-    for dirpath in {fields_dir, *(Path(p).parent for p in locations.values())}:
+    locations = {k: Path(v) for k, v in (locations or {}).items()}
+    known = {float(t) for t in times}
+    for dirpath in {fields_dir, *(p.parent for p in locations.values())}:
         for f in dirpath.glob(".*.tmp*"):
             f.unlink()
+    names = {p.stem for p in fields_dir.glob("*.pvd")} | {n for n, p in locations.items() if p.exists()}
+    indexed: dict[str, list[tuple[int, Path]]] = {}
     for f in sorted(fields_dir.iterdir()):
         m = _INDEXED.match(f.name)
-        if m is None or f.suffix == ".pvd":
+        if m is None or f.suffix == ".pvd" or not f.is_file():
             continue
         i = int(m["index"])
         if i >= len(times):
             f.unlink()
             continue
-        groups.setdefault(m["name"], []).append((i, f))
+        indexed.setdefault(m["name"], []).append((i, f))
     counts = {}
-    for name, files in groups.items():
+    for name in sorted(names | set(indexed)):
         pvd = PVDCollection(locations.get(name, fields_dir / f"{name}.pvd"))
-        for i, f in sorted(files):
-            pvd.entries.append((float(times[i]), f.resolve().relative_to(pvd.path.resolve().parent).as_posix()))
+        entries: dict[Path, float] = {}
+        if pvd.path.exists():
+            try:
+                old = list(iter_pvd(pvd.path))
+            except ET.ParseError:
+                log.warning("%s: unreadable; rebuilt from the indexed files only", pvd.path)
+                old = []
+            for t, f in old:
+                if t in known and f.exists():
+                    entries[f.resolve()] = t
+                elif t not in known and f.is_file():
+                    f.unlink()
+        for i, f in indexed.get(name, []):
+            entries.setdefault(f.resolve(), float(times[i]))
+        base = pvd.path.resolve().parent
+        pvd.entries = [(t, f.relative_to(base).as_posix()) for f, t in sorted(entries.items(), key=lambda e: (e[1],
+                                                                                                             str(e[0])))]
         pvd._write()
-        counts[name] = len(files)
+        counts[name] = len(pvd.entries)
     return counts

@@ -101,7 +101,7 @@ def _stop_and_resume(method: str, out: Path, wall: float, signals: list[int], se
 
 def _collections(folder: Path) -> dict[str, list[tuple[float, str]]]:
     pvds = [folder / "boundary.pvd", *sorted((folder / "fields").glob("*.pvd"))]
-    return {p.name: [(t, f.name) for t, f in iter_pvd(p)] for p in pvds if p.exists()}
+    return {p.name: [(t, f.relative_to(folder).as_posix()) for t, f in iter_pvd(p)] for p in pvds if p.exists()}
 
 
 def _assert_same_run(ref: Path, out: Path) -> None:
@@ -113,10 +113,15 @@ def _assert_same_run(ref: Path, out: Path) -> None:
         np.testing.assert_allclose(b[k], a[k], rtol=1e-12, atol=1e-300, equal_nan=True, err_msg=k)
     ca, cb = _collections(ref), _collections(out)
     assert cb == ca
-    for name, entries in cb.items():  # every field file is in its collection
-        stem = name[:-len(".pvd")]
-        on_disk = sorted(f.name for f in (out / "fields").glob(f"{stem}_[0-9]*.*"))
-        assert sorted(f for _, f in entries) == on_disk, name
+    listed = set()
+    for pvd in [out / "boundary.pvd", *(out / "fields").glob("*.pvd")]:
+        for _, f in iter_pvd(pvd):
+            assert f.is_file(), f
+            listed.add(f.resolve())
+    # every field file is in a collection (the NAME_NNNN files, and the datasets of the fe_b/ one-step files)
+    on_disk = {f.resolve() for f in (out / "fields").glob("*_[0-9]*.*") if f.suffix != ".pvd"}
+    on_disk |= {f.resolve() for f in (out / "fields").glob("*/*.pvtu")}
+    assert on_disk == listed
     with np.load(ref / "checkpoint.npz") as za, np.load(out / "checkpoint.npz") as zb:
         for k in ("psi", "b", "t", "steps"):
             if k in za.files:
