@@ -9,8 +9,10 @@
     fem-cell view DIR [--no-gif] [--fps N]            draw DIR/cell.png and DIR/crawl.gif (pyvista)
     fem-cell sweep SWEEP.toml --out DIR [--engine local|mpi] [--workers N]
 
-Exit codes: 0 success, 2 bad input (scene, options), 3 a run stopped
-(blow-up, Newton failure, cell left the grid; outputs kept), 1 anything else.
+Exit codes: 0 success, 2 bad input (scene, options, a damaged checkpoint,
+started under ``mpirun -n N``), 3 a run stopped (blow-up, Newton failure,
+cell left the grid, SIGTERM or SIGINT; outputs and checkpoint kept), 1
+anything else.
 """
 
 from __future__ import annotations
@@ -32,12 +34,21 @@ log = logging.getLogger("fem_cell")
 #: Method name -> module providing ``make_stepper(scene)`` (and ``load_stepper(scene, path)`` to resume).
 SOLVERS = {"fd": "fem_cell.fd", "fe": "fem_cell.fe"}
 
+#: Commands that are one serial process each (refused under ``mpirun -n N``, N > 1: never N copies in one folder).
+SERIAL_COMMANDS = ("run", "traveling", "study")
+
 
 def _scene(args: argparse.Namespace, extra: list[str] | None = None):
-    from .scene import load_scene
+    from .scene import load_scene, validate_for
 
     overrides = list(args.set or []) + (extra or [])
-    return load_scene(args.scene, overrides)
+    scene = load_scene(args.scene, overrides)
+    command = args.command if args.command != "check" else None
+    if command in ("run", "traveling", "study"):
+        if command == "run" and getattr(args, "method", None):
+            scene = scene.with_changes(**{"method.name": args.method})
+        validate_for(scene, command, study=getattr(args, "name", None))
+    return scene
 
 
 def _solver_module(method: str):
@@ -65,8 +76,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .timeloop import run
 
     scene = _scene(args)
-    if args.method:
-        scene = scene.with_changes(**{"method.name": args.method})
     out = Path(args.out or args.resume or scene["output.dir"])
     mod = _solver_module(scene.method)
     ck = None
@@ -274,9 +283,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     func: Callable[[argparse.Namespace], int] = args.func
     try:
+        if args.command in SERIAL_COMMANDS:
+            from .parallel import refuse_parallel
+
+            refuse_parallel(args.command)
         return func(args)
     except FemCellError as exc:
-        print(f"fem-cell: error: {exc}", file=sys.stderr)
+        if str(exc):  # under mpirun only rank 0 says why
+            print(f"fem-cell: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("fem-cell: interrupted; outputs written so far are kept", file=sys.stderr)

@@ -27,7 +27,8 @@ from .errors import SceneError
 from .model import FLUX_FORMS, TERMS, ModelParams
 from .shapes import SHAPE_KINDS, PolygonFileError, read_polygon_file, shape_polygon
 
-__all__ = ["SCHEMA", "Scene", "load_scene", "scene_from_dict", "parse_override", "to_toml"]
+__all__ = ["SCHEMA", "Scene", "load_scene", "scene_from_dict", "parse_override", "to_toml", "validate_for",
+           "COMMANDS"]
 
 PAPER_H = 1.0 / 30.0
 PAPER_B0 = 20.0
@@ -421,6 +422,64 @@ def scene_from_dict(raw: dict, source: str = "<dict>", base_dir: Path | None = N
     if values["method.fe"]["curved"] and values["method.fe"]["degree"] < 2:
         raise SceneError(f"{source}: method.fe.curved = true: needs method.fe.degree = 2 (got 1)")
     return Scene(values=values, params=params, polygon=poly, source=source)
+
+
+#: What :func:`validate_for` knows how to check a scene for.
+COMMANDS = ("run", "traveling", "study", "sweep")
+
+#: Studies that solve the traveling domain (so their scene must allow one).
+TRAVELING_STUDIES = ("long-time",)
+
+
+def validate_for(scene: Scene, command: str, study: str | None = None) -> Scene:
+    """Check what a command needs of a scene beyond the schema; :class:`SceneError` (one line) if not.
+
+    The checks that the solvers would otherwise make mid-run (a traceback, or
+    a failure after the set-up) are made here, before anything is computed:
+
+    * ``run`` (and each point of a ``sweep``): with ``method.name = "fe"``,
+      ``method.fe.mesh_size`` at most a quarter of ``sqrt(area)`` of the
+      initial shape (a coarser mesh cannot resolve the cell);
+    * ``traveling`` (and the studies that solve it): the ``curvature`` term
+      with ``model.C2 > 0`` (the shape ODE is ``kappa = dphi/ds``) and the
+      ``protrusion`` term.
+
+    Parameters
+    ----------
+    scene : Scene
+        A scene from :func:`load_scene` (already checked against :data:`SCHEMA`).
+    command : str
+        One of :data:`COMMANDS`.
+    study : str, optional
+        The study's name, for ``command = "study"``.
+
+    Returns
+    -------
+    Scene
+        ``scene``, unchanged (so that ``validate_for(load_scene(...), "run")`` reads in one line).
+    """
+    from .shapes import polygon_area
+
+    if command not in COMMANDS:
+        raise ValueError(f"validate_for: command must be one of {COMMANDS}, got {command!r}")
+    src, m = scene.source, scene.values["model"]
+    if command in ("run", "sweep") and scene.method == "fe":
+        area = abs(polygon_area(scene.polygon))
+        size = scene["method.fe.mesh_size"]
+        if size > 0.25 * math.sqrt(area):
+            raise SceneError(f"{src}: method.fe.mesh_size = {size:g} is too coarse for a cell of area {area:.3g}: "
+                             f"allowed: at most a quarter of sqrt(area), {0.25 * math.sqrt(area):.3g}")
+    if command == "traveling" or (command == "study" and study in TRAVELING_STUDIES):
+        if "curvature" not in m["terms"]:
+            raise SceneError(f"{src}: model.terms = {m['terms']}: the traveling domain needs 'curvature' (its shape "
+                             "is the ODE kappa = dphi/ds); allowed: a list with 'curvature' and 'protrusion'")
+        if "protrusion" not in m["terms"]:
+            raise SceneError(f"{src}: model.terms = {m['terms']}: the traveling domain needs 'protrusion'; "
+                             "allowed: a list with 'curvature' and 'protrusion'")
+        if not m["C2"] > 0:
+            raise SceneError(f"{src}: model.C2 = {m['C2']!r}: the traveling domain needs C2 > 0 (its shape is the ODE "
+                             "kappa = dphi/ds); allowed: a number > 0")
+    return scene
 
 
 def load_scene(path: str | Path | None = None, overrides: list[str] | None = None) -> Scene:

@@ -21,6 +21,14 @@ def test_check_prints_resolved_scene(capsys, scenes_dir):
     (["check", "SCENE", "--set", "grid.h"], "expected section.key=value"),
     (["check", "SCENE", "--set", "model.b0=-4"], "model.b0 = -4.0: must be a number > 0"),
     (["run", "SCENE", "--resume", "/nonexistent_dir"], "no checkpoint.npz there"),
+    (["run", "SCENE", "--set", "method.fe.mesh_size=0.5"], "method.fe.mesh_size = 0.5 is too coarse"),
+    (["traveling", "--mode", "fixed-point", "--set", "model.C2=0"], "model.C2 = 0.0: the traveling domain needs C2 > 0"),
+    (["traveling", "SCENE", "--set", "model.terms=['protrusion', 'flux']"],
+     "the traveling domain needs 'curvature'"),
+    (["traveling", "--set", "model.terms=['curvature', 'flux']"], "the traveling domain needs 'protrusion'"),
+    (["study", "long-time", "SCENE", "--quick", "--set", "model.C2=0"], "model.C2 = 0.0: the traveling domain"),
+    (["study", "nope", "SCENE"], "unknown study 'nope'; available: "),
+    (["study", "convergence", "SCENE", "--set", "grid.h=0.07"], "grid.h = 0.07: must divide"),
 ])
 def test_bad_input_exit_2_one_line(capsys, scenes_dir, args, pattern):
     args = [str(scenes_dir / "circle.toml") if a == "SCENE" else a for a in args]
@@ -118,3 +126,36 @@ def test_damaged_checkpoint_resumes_from_the_previous_one_or_exits_2(tmp_path, c
     err = capsys.readouterr().err.strip()
     assert err.startswith("fem-cell: error: ") and "checkpoint.npz: unreadable" in err and "previous" in err
     assert len(err.splitlines()) == 1
+
+
+def test_several_mpi_processes_are_refused(monkeypatch, capsys, scenes_dir, tmp_path):
+    """Under mpirun -n 2 each process would run the scene and write the same folder: both stop, rank 0 says why."""
+    for rank, expect_line in (("0", True), ("1", False)):
+        monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+        monkeypatch.setenv("OMPI_COMM_WORLD_RANK", rank)
+        assert main(["run", str(scenes_dir / "circle.toml"), "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert (err == "fem-cell: error: fem-cell run: started as 2 MPI processes (e.g. mpirun -n 2); a fem_cell "
+                "run is one serial process, and 2 copies would write the same folder: start it without mpirun"
+                ) if expect_line else err == ""
+    assert not (tmp_path / "x").exists()
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "1")
+    assert main(["check", str(scenes_dir / "circle.toml")]) == 0  # one process is a run
+
+
+def test_mpirun_starts_one_refusal_not_two_runs(scenes_dir, tmp_path):
+    import os
+    import shutil
+
+    mpirun = shutil.which("mpirun")
+    if mpirun is None:
+        pytest.skip("mpirun is not installed")
+    root = ["--allow-run-as-root"] if os.geteuid() == 0 else []  # Open MPI refuses root without it
+    # this process may be an MPI singleton already (mpi4py loaded): its variables would confuse a new mpirun
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
+    r = subprocess.run([mpirun, *root, "-n", "2", sys.executable, "-m", "fem_cell.cli", "run",
+                        str(scenes_dir / "circle.toml"), "--out", str(tmp_path / "x")],
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 2
+    assert (r.stdout + r.stderr).count("started as 2 MPI processes") == 1
+    assert not (tmp_path / "x").exists()
