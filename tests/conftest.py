@@ -1,7 +1,15 @@
-"""Shared fixtures. ``import fem_cell`` first: it sets threads, caches and logging before numba/DOLFINx load."""
+"""Shared fixtures. ``import fem_cell`` first: it sets threads, caches and logging before numba/DOLFINx load.
+
+Optional dependencies: a test module that cannot be imported because DOLFINx
+or pyvista is missing is reported as skipped, with the reason and how to
+install it (not as a collection error), and tests marked ``fenics`` are
+skipped without DOLFINx. Any other import error is still an error.
+``tests/test_optional_deps.py`` collects the suite with both hidden.
+"""
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -10,6 +18,45 @@ import fem_cell  # noqa: F401
 
 REPO = Path(__file__).resolve().parent.parent
 SCENES = REPO / "demos" / "scenes"
+
+#: Optional dependency -> why the tests skip without it and how to get it.
+OPTIONAL = {
+    "dolfinx": "needs DOLFINx (not installed; Debian: apt install python3-dolfinx, or bash .ci/setup.sh)",
+    "pyvista": "needs pyvista (not installed; pip install -e .[demo], or bash .ci/setup.sh)",
+}
+
+
+def _missing(name: str) -> bool:
+    return importlib.util.find_spec(name) is None
+
+
+class _OptionalDepsModule(pytest.Module):
+    """A test module whose import failing for lack of an optional dependency is a skip with the reason."""
+
+    def _getobj(self):
+        try:
+            return super()._getobj()
+        except self.CollectError as exc:
+            cause = exc.__cause__
+            root = (getattr(cause, "name", None) or "").split(".")[0]
+            if isinstance(cause, ModuleNotFoundError) and root in OPTIONAL:
+                pytest.skip(f"{self.path.name}: {OPTIONAL[root]}", allow_module_level=True)
+            raise
+
+
+def pytest_pycollect_makemodule(module_path, parent):
+    if module_path.name.startswith("test_"):
+        return _OptionalDepsModule.from_parent(parent, path=module_path)
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    if not _missing("dolfinx"):
+        return
+    skip = pytest.mark.skip(reason=OPTIONAL["dolfinx"])
+    for item in items:
+        if "fenics" in item.keywords:
+            item.add_marker(skip)
 
 
 @pytest.fixture

@@ -5,10 +5,14 @@ import pytest
 
 from fem_cell.io import DiagnosticsWriter, read_diagnostics, write_image_vti, write_polyline_vtu
 
-import pyvista as pv  # the demo extra; `make test` installs it
+
+@pytest.fixture
+def pv():
+    """pyvista (the demo extra; `make test` installs it): the tests that read files back with VTK skip without it."""
+    return pytest.importorskip("pyvista", reason="needs pyvista (not installed; pip install -e .[demo])")
 
 
-def test_image_vti_round_trip(tmp_path):
+def test_image_vti_round_trip(tmp_path, pv):
     nx, ny, h = 7, 5, 0.25
     i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     psi = 10.0 * i + j  # ij-indexed: psi[i, j] at (x0 + i h, y0 + j h)
@@ -22,7 +26,7 @@ def test_image_vti_round_trip(tmp_path):
 
 
 @pytest.mark.parametrize("closed", [True, False])
-def test_polyline_vtu_reads_back_with_meshio_and_pyvista(tmp_path, closed):
+def test_polyline_vtu_reads_back_with_meshio_and_pyvista(tmp_path, closed, pv):
     """Line segments (VTK_LINE): meshio keeps them (it drops a VTK_POLY_LINE cell), VTK draws the same curve."""
     import meshio
 
@@ -63,3 +67,72 @@ def test_pvd_collection_appends_on_resume(tmp_path):
     c2 = PVDCollection(tmp_path / "c.pvd", append=True)
     c2.add(0.5, tmp_path / "f1.vtu")
     assert [(t, f.name) for t, f in iter_pvd(tmp_path / "c.pvd")] == [(0.0, "f0.vtu"), (0.5, "f1.vtu")]
+
+
+def test_atomic_write_leaves_the_old_file_when_the_writer_fails(tmp_path):
+    from fem_cell.io import atomic_write
+
+    f = tmp_path / "a.txt"
+    f.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_write(f) as fh:
+            fh.write("half of the new")
+            raise RuntimeError("killed")
+    assert f.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+    with atomic_write(f) as fh:
+        fh.write("new")
+    assert f.read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+
+
+def test_checkpoint_keeps_the_previous_one_and_detects_damage(tmp_path):
+    from fem_cell.errors import CheckpointError
+    from fem_cell.io import find_checkpoint, read_checkpoint, write_checkpoint
+
+    ck = tmp_path / "checkpoint.npz"
+    for t in (0.1, 0.2):
+        write_checkpoint(ck, lambda p, t=t: np.savez(p, t=t, steps=int(10 * t), psi=np.full(1000, t)),
+                         {"loop_n_out": 3})
+    assert float(read_checkpoint(ck)["t"]) == 0.2 and int(read_checkpoint(ck)["loop_n_out"]) == 3
+    assert float(read_checkpoint(tmp_path / "checkpoint_prev.npz")["t"]) == 0.1
+    raw = bytearray(ck.read_bytes())
+    raw[len(raw) // 3] ^= 0xFF  # one flipped byte inside the data: the zip CRC check must catch it
+    ck.write_bytes(bytes(raw))
+    with pytest.raises(CheckpointError, match="unreadable"):
+        read_checkpoint(ck)
+    path, data = find_checkpoint(tmp_path)
+    assert path.name == "checkpoint_prev.npz" and float(data["t"]) == 0.1
+
+
+def test_truncate_diagnostics_drops_later_rows_and_a_cut_row(tmp_path):
+    from fem_cell.io import truncate_diagnostics
+
+    f = tmp_path / "d.csv"
+    with DiagnosticsWriter(f) as w:
+        for k in range(6):
+            w.write({"t": 0.1 * k, "area": 1.0 + k, "perimeter": 2.0, "xc": k, "yc": 0, "vx": None, "vy": None,
+                     "steps": 4 * k})
+    with f.open("a") as fh:
+        fh.write("0.6,7.0,2.0,6")  # a row cut short by a kill
+    last = truncate_diagnostics(f, steps=12)
+    d = read_diagnostics(f)
+    np.testing.assert_array_equal(d["steps"], [0, 4, 8, 12])
+    assert last["steps"] == 12 and last["xc"] == 3.0 and f.read_text().endswith("\n")
+
+
+def test_rebuild_collections_lists_the_files_up_to_the_checkpoint(tmp_path):
+    from fem_cell.io import PVDCollection, iter_pvd, rebuild_collections
+
+    fields = tmp_path / "fields"
+    fields.mkdir()
+    times = [0.0, 0.25, 0.5]
+    for k in range(5):  # outputs 3 and 4 came after the checkpoint
+        (fields / f"psi_{k:04d}.vti").write_text("")
+    c = PVDCollection(fields / "psi.pvd")
+    c.add(0.5, fields / "psi_0002.vti")  # a collection that lost its first entries (a resume of an old version)
+    c.add(0.75, fields / "psi_0003.vti")
+    (fields / ".psi.tmp123.pvd").write_text("<half")
+    counts = rebuild_collections(fields, times)
+    assert counts == {"psi": 3}
+    assert [(t, f.name) for t, f in iter_pvd(fields / "psi.pvd")] == [(0.0, "psi_0000.vti"), (0.25, "psi_0001.vti"),
+                                                                       (0.5, "psi_0002.vti")]
+    assert sorted(p.name for p in fields.iterdir()) == ["psi.pvd", "psi_0000.vti", "psi_0001.vti", "psi_0002.vti"]
