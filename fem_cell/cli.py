@@ -53,7 +53,13 @@ def _scene(args: argparse.Namespace, extra: list[str] | None = None):
 
 def _solver_module(method: str):
     """The solver module (``make_stepper(scene)``, ``load_stepper(scene, checkpoint)``) of a method."""
-    return importlib.import_module(SOLVERS[method])
+    try:
+        return importlib.import_module(SOLVERS[method])
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] != "dolfinx":
+            raise
+        raise SceneError(f"method.name = {method!r} needs DOLFINx, which is not installed (Debian: apt install "
+                         "python3-dolfinx, or bash .ci/setup.sh); allowed without it: 'fd'") from None
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -77,10 +83,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scene = _scene(args)
     out = Path(args.out or args.resume or scene["output.dir"])
-    mod = _solver_module(scene.method)
     ck = None
     if args.resume:
         ck, data = find_checkpoint(out)
+    mod = _solver_module(scene.method)
+    if args.resume:
         if not hasattr(mod, "load_stepper"):
             raise SceneError(f"--resume: the {scene.method} solver cannot resume from a checkpoint")
         t_ck = float(data["t"])

@@ -43,7 +43,16 @@ def test_paper_dt_is_not_caught():
     run_steps(st, dt, 400)
     assert st.b.max() <= B0 and np.isfinite(st.psi).all()
     d = st.diagnostics()
-    assert 0.5 < d["area"] < 0.8 and d["xc"] > 0.0  # it moved forward (+x)
+    # the cell moved forward and shrank, and h = 1/20 agrees with h = 1/40 at the same t = 0.01 (measured: xc
+    # 0.02561 vs 0.02559, sub-cell area 0.76362 vs 0.76419 from pi/4): within 5 % of the motion and 10 % of
+    # the area change, so the state is the model's, not the initial one or a stalled one
+    fine = make_stepper(circle_scene(40))
+    run_steps(fine, fine.suggested_dt(), 1600)
+    df = fine.diagnostics()
+    assert fine.t == pytest.approx(st.t, rel=1e-12)
+    assert df["xc"] > 0.0 and abs(d["xc"] - df["xc"]) < 0.05 * df["xc"]
+    shrink = np.pi * 0.25 - df["area_subcell"]
+    assert shrink > 0 and abs(d["area_subcell"] - df["area_subcell"]) < 0.1 * shrink
 
 
 def test_full_flux_form_halves_the_default_dt():

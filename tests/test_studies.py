@@ -42,11 +42,13 @@ def test_fit_extent_covers_path_on_grid_lines():
         assert abs(n - round(n)) < 1e-9  # on the scene's grid lines
 
 
+@pytest.mark.fenics
 def test_convergence_quick(tmp_path):
     res = convergence(load_scene(), tmp_path, quick=True)
     assert (tmp_path / "convergence.png").exists() and (tmp_path / "convergence.csv").exists()
     fams = {r["family"] for r in res["rows"]}
-    assert "FD" in fams and all(r["status"] == "ok" for r in res["rows"])
+    assert fams == {"FD", "FE P1"} and all(r["status"] == "ok" for r in res["rows"])  # no family dropped out
+    assert len(res["rows"]) == 6  # three levels each
     # the errors of the finest level of each family are small against the reference (T = 0.01: the
     # boundary moved ~0.03); the full-size orders are in docs/validation.md
     for fam in fams:
@@ -64,13 +66,19 @@ def test_stability_quick_classifies_ftcs_by_its_limit(tmp_path):
     assert (tmp_path / "stability.png").exists()
 
 
+@pytest.mark.fenics
 def test_longtime_quick_runs_all_shapes_and_the_fixed_point(tmp_path):
     from fem_cell.studies import longtime
 
     res = longtime(load_scene(), tmp_path, quick=True)
     assert [r["shape"] for r in res["rows"]] == ["circle", "ellipse", "peanut", "petal"]
     assert all(r["status"] == "ok" and r["t"] == pytest.approx(0.02) for r in res["rows"])
-    # the quick traveling domain (m = 40) against the converged fixed point of docs/traveling.md
-    # (area 0.4928692, P2 curved, residual 1e-11); fixed-point mode converges at order 2 in h
-    assert res["traveling"]["area"] == pytest.approx(0.4928692, rel=1e-3)
+    # the study reports the traveling domain's fixed point (its accuracy at m = 40 is checked against m = 80 in
+    # tests/test_traveling_fixedpoint.py); here: the same fixed point as a direct solve, s0 = P / 2
+    from fem_cell.traveling import run_traveling
+
+    direct = run_traveling(load_scene(), mode="fixed-point", out_dir=None, quick=True)
+    assert res["traveling"]["area"] == pytest.approx(direct.area, rel=1e-10)
+    assert res["traveling"]["perimeter"] == pytest.approx(2 * direct.s0, rel=1e-10)
+    assert res["traveling"]["k"] == pytest.approx(direct.k, rel=1e-10)
     assert (tmp_path / "longtime.png").exists()

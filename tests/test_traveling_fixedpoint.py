@@ -31,8 +31,13 @@ def test_fixed_point_reaches_tolerance_from_two_starts(two_starts):
     st, a, b = two_starts
     for r in (a, b):
         assert r.converged, r.history[-1]
-        last = r.history[-1]
-        assert last["residual"] <= st.tol and last["ds0"] <= st.tol and last["dk"] <= st.tol
+        # one more application of the map T from the answer, outside the loop: it moves g, s0 and k by less
+        # than the tolerance (with contraction ~0.05, by about 0.05 tol)
+        again = iterate(PARAMS, TravelingSettings(mode="fixed-point", iterations=1, **COARSE), g0=r.g_next)
+        gphi = np.linspace(0, math.pi, 181)
+        g_star, Tg = r.g_next(gphi), again.g_next(gphi)
+        assert np.max(np.abs(Tg - g_star)) <= st.tol * np.max(np.abs(g_star))
+        assert abs(again.s0 / r.s0 - 1) <= 10 * st.tol and abs(again.k / r.k - 1) <= 10 * st.tol
     # the same fixed point: with contraction c per step the distance to it is <= tol c/(1-c) per start
     for key in ("s0", "k", "area"):
         va, vb = getattr(a, key), getattr(b, key)
@@ -61,9 +66,14 @@ def test_fixed_point_is_a_fixed_point(two_starts):
 def test_paper_mode_applies_the_shift():
     st = TravelingSettings(mode="paper", iterations=3, **COARSE)
     r = iterate(PARAMS, st)
-    assert r.converged and len(r.history) == 3
-    for rec in r.history:
-        assert rec["shift"] == pytest.approx(0.45 * rec["grad_min"], rel=1e-12)  # (adjust - 1)/10 M, adjust 5.5
+    assert len(r.history) == 3
+    assert not r.converged  # 3 of the paper's iterations do not reach its fixed point (residual ~1e-2)
+    assert r.history[-1]["residual"] > st.tol
+    # (4.4) against the raw flux of the last field step, fitted here by numpy: g = fit - (adjust - 1)/10 min(flux)
+    shift = 0.45 * r.raw_grad.min()
+    fit = np.polynomial.Polynomial.fit(r.raw_phi, r.raw_grad, st.fit_degree)
+    x = np.linspace(0, math.pi, 101)
+    assert np.max(np.abs(r.g_next(x) - (fit(x) - shift))) <= 1e-8 * np.abs(r.raw_grad).max()
     # the shift lowers g, so the paper's cell is larger than the fixed point's (measured: 0.515 vs 0.493)
     fp = iterate(PARAMS, TravelingSettings(mode="fixed-point", iterations=3, **COARSE))
     assert r.area > fp.area
@@ -178,7 +188,12 @@ def test_run_traveling_quick_without_output():
     """quick = True (used by the long-time study): coarse, a few seconds; out_dir = None writes nothing."""
     r = run_traveling(None, mode="fixed-point", out_dir=None, quick=True)
     assert r.converged and r.settings.m == 40 and r.settings.n == 300
-    assert r.s0 == pytest.approx(1.2443450, rel=1e-3)  # the fine-mesh fixed point (docs/traveling.md)
+    # quick is within 1e-3 of the mesh limit: with order 2 in h (test_mesh_convergence_p1), the error of m = 40
+    # is about 4/3 of its difference to m = 80
+    fine = run_traveling(None, mode="fixed-point", out_dir=None, quick=True, m=80)
+    for key in ("s0", "k", "area"):
+        q, qf = getattr(r, key), getattr(fine, key)
+        assert 4 / 3 * abs(q - qf) <= 1e-3 * abs(qf), (key, q, qf)
 
 
 @pytest.mark.parametrize("mode", ["paper", "fixed-point"])

@@ -64,7 +64,13 @@ def families(quick: bool = False, fe_available: bool = True) -> list[Family]:
 
 
 def _fe_available() -> bool:
+    """Whether the FE families can run (DOLFINx installed); without it a study runs FD only and says so."""
     import importlib.util
+
+    if importlib.util.find_spec("dolfinx") is not None:
+        return True
+    log.warning("DOLFINx is not installed: the study runs the FD method only")
+    return False
 
     if importlib.util.find_spec("fem_cell.fe") is None:
         return False

@@ -8,7 +8,6 @@ as horizontal lines when that solver is available.
 
 from __future__ import annotations
 
-import importlib.util
 import logging
 import math
 from pathlib import Path
@@ -91,16 +90,10 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
     return {"rows": rows, "traveling": trav}
 
 
-def _traveling(scene, out: Path, quick: bool) -> dict[str, float] | None:
-    if importlib.util.find_spec("fem_cell.traveling") is None:
-        return None
-    trav = importlib.import_module("fem_cell.traveling")
-    if not hasattr(trav, "run_traveling"):
-        return None
-    try:
-        res = trav.run_traveling(scene, mode="fixed-point", out_dir=out / "traveling", quick=quick)
-    except TypeError:  # no quick option
-        res = trav.run_traveling(scene, mode="fixed-point", out_dir=out / "traveling")
+def _traveling(scene, out: Path, quick: bool) -> dict[str, float]:
+    from ..traveling import run_traveling
+
+    res = run_traveling(scene, mode="fixed-point", out_dir=out / "traveling", quick=quick)
     return {"area": res.area, "perimeter": 2 * res.s0, "k": res.k}
 
 

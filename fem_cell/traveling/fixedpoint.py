@@ -287,7 +287,9 @@ def iterate(params: ModelParams, settings: TravelingSettings | None = None,
             break
         g = g_next
     if st.mode == "paper":
-        converged = True
+        # the paper runs a fixed number of iterations: whether they reached a fixed point of its map is the same test
+        rec = history[-1]
+        converged = bool(rec["residual"] <= st.tol and rec["ds0"] <= st.tol and rec["dk"] <= st.tol)
     elif not converged:
         log.warning("fixed-point iteration stopped after %d iterations with residual %.3g > tol %.3g",
                     len(history), history[-1]["residual"], st.tol)
