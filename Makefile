@@ -7,7 +7,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-slow bench studies clean
+.PHONY: setup demo test test-slow bench studies docs clean
 
 setup:
 	@bash .ci/setup.sh
@@ -35,6 +35,19 @@ studies: setup
 	    t0=$$(date +%s); $(BIN)/fem-cell study $$s $(STUDY_SCENE) --out docs/studies/$$s || exit 1; \
 	    echo "   $$s: $$(( $$(date +%s) - t0 )) s"; \
 	done
+
+# Every table and figure in docs/ that a script writes, regenerated in place:
+#   docs/studies/{convergence,work-precision,stability,long-time}/  the four studies (`make studies`)
+#   docs/img/soak/soak.{csv,md,png}   benchmarks/soak.py: SOAK_STEPS remeshes in one process (100000: hours)
+#   docs/bench/bench_*.md             the stdout of each benchmarks/bench_*.py at its default size
+# docs/performance.md quotes these files; after `make docs`, `git diff docs/` shows what moved.
+SOAK_STEPS ?= 100000
+docs: studies
+	$(BIN)/python benchmarks/soak.py --steps $(SOAK_STEPS) --out docs/img/soak
+	@mkdir -p docs/bench
+	@for b in benchmarks/bench_*.py; do n=$$(basename $$b .py); echo "== $$b > docs/bench/$$n.md"; \
+	    { echo "\`$(BIN)/python $$b\` ($$(date -u +%F), $$(nproc) cores, load $$(cut -d' ' -f1 /proc/loadavg))"; \
+	      echo; $(BIN)/python $$b; } > docs/bench/$$n.md || exit 1; done
 
 clean:
 	rm -rf build out_* .pytest_cache

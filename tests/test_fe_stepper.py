@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from fem_cell.errors import SolverFailure
+from fem_cell.errors import SceneError, SolverFailure
 from fem_cell.fe import make_stepper
 from fem_cell.fe.stepper import boundary_geometry
 from fem_cell.fe.verify import flux_free_circle_errors, observed_rate
@@ -82,7 +82,10 @@ def test_full_pipeline_balances(short_run):
     st, rows = short_run
     last = rows[-1]
     assert last["newton_its"] <= 4
-    assert 700 < last["cells"] < 900
+    # a mesher that meets its size target: cells ~ area / (sqrt(3)/4 size^2) (equilateral), a little more for the
+    # boundary (measured ratio ~1.1 with gmsh 4.11); not a window on one gmsh version's count
+    ratio = last["cells"] * (math.sqrt(3) / 4 * st.mesh_size**2) / st.solver.area
+    assert 0.8 < ratio < 1.6, (last["cells"], ratio)
     # Backward Euler on a fixed mesh keeps the mass identity exactly (consistent flux), so the
     # residual of dM/dt is the transfer's excess mass over the step: mass_balance * dt = transfer_excess.
     for r in rows[2:]:
@@ -148,9 +151,21 @@ def test_fields_and_state_round_trip(short_run, tmp_path):
     ck = tmp_path / "state.npz"
     st.save_state(ck)
     st2 = load_stepper(st.scene, ck)
-    assert st2.t == st.t and st2.steps == st.steps
+    assert st2.t == st.t and st2.steps == st.steps and st2._dt_cap == st._dt_cap
     assert np.array_equal(st2.psi, st.psi)
-    assert np.allclose(np.sort(st2.solver.b1.x.array), np.sort(st.solver.b1.x.array))
+    # b dof by dof, matched by coordinates (the same saved contour gives the same mesh)
+    from scipy.spatial import cKDTree
+
+    x1, x2 = (s.solver.V.tabulate_dof_coordinates()[:, :2] for s in (st, st2))
+    dist, idx = cKDTree(x1).query(x2)
+    assert dist.max() < 1e-12
+    np.testing.assert_array_equal(st2.solver.b1.x.array, st.solver.b1.x.array[idx])
+    np.testing.assert_array_equal(st2.solver.b2.x.array, st.solver.b2.x.array[idx])
+    assert st2.solver.dt_prev == st.solver.dt_prev and st2.solver._have_b2 == st.solver._have_b2
+    # a checkpoint of another grid is refused in one line
+    other = st.scene.with_changes(**{"grid.h": st.scene.h / 2})
+    with pytest.raises(SceneError, match="the checkpoint's grid .* differs from the scene's"):
+        load_stepper(other, ck)
 
 
 def test_timeloop_run_writes_fe_outputs(tmp_path):
