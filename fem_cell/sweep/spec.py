@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
-from ..scene import SCHEMA, Scene, _resolve, scene_from_dict
+from ..scene import SCHEMA, Scene, _resolve, scene_from_dict, validate_for
 
 __all__ = ["KINDS", "COMBINES", "SweepPoint", "Sweep", "load_sweep", "format_value"]
 
@@ -260,7 +260,9 @@ def load_sweep(path: str | Path) -> Sweep:
         for k, v in {**fixed, **values}.items():
             _assign(raw, k, v)
         where = f"{src}: point {pid} (" + ", ".join(f"{k} = {format_value(v)}" for k, v in values.items()) + ")"
-        scene = scene_from_dict(raw, source=where, base_dir=base_dir)
+        # what the point's run needs beyond the schema (mesh size, the traveling domain's terms), before any runs
+        scene = validate_for(scene_from_dict(raw, source=where, base_dir=base_dir),
+                             "sweep" if kind == "run" else "traveling")
         sweep.points.append(SweepPoint(pid, values, raw, scene))
     return sweep
 
