@@ -143,9 +143,9 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_traveling(args: argparse.Namespace) -> int:
+    scene = _scene(args)  # bad input first: one line, before the FE stack is loaded
     from .traveling import run_traveling
 
-    scene = _scene(args)
     if args.continue_range:
         return _traveling_branch(args, scene)
     if args.points is not None or args.step is not None:
@@ -299,6 +299,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if str(exc):  # under mpirun only rank 0 says why
             print(f"fem-cell: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] not in ("dolfinx", "gmsh", "pyvista"):
+            raise
+        print(f"fem-cell: error: fem-cell {args.command} needs {exc.name.split('.')[0]}, which is not installed "
+              "(bash .ci/setup.sh installs it; without DOLFINx, `fem-cell run --method fd` works)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("fem-cell: interrupted; outputs written so far are kept", file=sys.stderr)
         return 130

@@ -61,9 +61,17 @@ def _uninterrupted(method: str, out: Path) -> float:
 
 @pytest.fixture(scope="module")
 def references(tmp_path_factory):
-    """The runs never stopped, once per method, and their wall times (to spread the kill moments over)."""
+    """The run never stopped of a method (made once, when first asked for) and its wall time (to spread the
+    kill moments over)."""
     base = tmp_path_factory.mktemp("reference")
-    return {m: (base / m, _uninterrupted(m, base / m)) for m in SCENES}
+    cache: dict[str, tuple[Path, float]] = {}
+
+    def get(method: str) -> tuple[Path, float]:
+        if method not in cache:
+            cache[method] = (base / method, _uninterrupted(method, base / method))
+        return cache[method]
+
+    return get
 
 
 def _stop_and_resume(method: str, out: Path, wall: float, signals: list[int], seed: int) -> int:
@@ -129,21 +137,21 @@ def _assert_same_run(ref: Path, out: Path) -> None:
     assert json.loads((out / "summary.json").read_text())["status"] == "ok"
 
 
-@pytest.mark.parametrize("method", ["fe", "fd"])
+@pytest.mark.parametrize("method", [pytest.param("fe", marks=pytest.mark.fenics), "fd"])
 def test_stopped_and_resumed_run_is_the_uninterrupted_run(references, tmp_path, method):
     """SIGTERM, resume, SIGKILL of the resumed run, resume to the end: the uninterrupted run's outputs."""
-    ref, wall = references[method]
+    ref, wall = references(method)
     hits = _stop_and_resume(method, tmp_path / "run", wall, [signal.SIGTERM, signal.SIGKILL], seed=7)
     _assert_same_run(ref, tmp_path / "run")
     assert hits >= 1, "the signals came after the run had finished: nothing was tested"
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["fe", "fd"])
+@pytest.mark.parametrize("method", [pytest.param("fe", marks=pytest.mark.fenics), "fd"])
 @pytest.mark.parametrize("sig,seed", [(signal.SIGKILL, 1), (signal.SIGKILL, 2), (signal.SIGKILL, 3),
                                       (signal.SIGTERM, 4)], ids=["KILL-1", "KILL-2", "KILL-3", "TERM-4"])
 def test_many_stops_at_random_moments(references, tmp_path, method, sig, seed):
-    ref, wall = references[method]
+    ref, wall = references(method)
     hits = _stop_and_resume(method, tmp_path / "run", wall, [sig] * 4, seed=seed)
     _assert_same_run(ref, tmp_path / "run")
     assert hits >= 1
