@@ -2,9 +2,9 @@
 
 Imported first by ``fem_cell/__init__.py``:
 
-* ``OMP_NUM_THREADS=1``: MUMPS (the LU solver behind the Newton steps) runs
-  faster single-threaded on this 2-core machine, and numpy's BLAS must not
-  oversubscribe the cores either.
+* ``OMP_NUM_THREADS=1``: the small serial solves (PETSc's LU behind the Newton
+  steps, SuperLU, numpy's BLAS) must not oversubscribe the cores that several
+  processes share.
 * The FFCx/DOLFINx JIT cache lives in the project's ignored ``build/jit``
   (or ``$FEM_CELL_CACHE``) so that tests and CI do not write into ``~``.
 * numba's compiled kernels are cached in ``build/numba``.

@@ -16,7 +16,6 @@ Exit codes: 0 success, 2 bad input (scene, options), 3 a run stopped
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import sys
 from pathlib import Path
@@ -24,13 +23,11 @@ from typing import Callable, Sequence
 
 from . import __version__
 from .errors import FemCellError, SceneError
+from .methods import METHODS, solver_module
 
-__all__ = ["main", "build_parser", "SOLVERS"]
+__all__ = ["main", "build_parser"]
 
 log = logging.getLogger("fem_cell")
-
-#: Method name -> module providing ``make_stepper(scene)`` (and ``load_stepper(scene, path)`` to resume).
-SOLVERS = {"fd": "fem_cell.fd", "fe": "fem_cell.fe"}
 
 
 def _scene(args: argparse.Namespace, extra: list[str] | None = None):
@@ -38,11 +35,6 @@ def _scene(args: argparse.Namespace, extra: list[str] | None = None):
 
     overrides = list(args.set or []) + (extra or [])
     return load_scene(args.scene, overrides)
-
-
-def _solver_module(method: str):
-    """The solver module (``make_stepper(scene)``, ``load_stepper(scene, checkpoint)``) of a method."""
-    return importlib.import_module(SOLVERS[method])
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -66,7 +58,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     ck = out / "checkpoint.npz"
     if args.resume and not ck.is_file():
         raise SceneError(f"--resume {out}: no checkpoint.npz there to resume from")
-    mod = _solver_module(scene.method)
+    mod = solver_module(scene.method)
     if args.resume:
         if not hasattr(mod, "load_stepper"):
             raise SceneError(f"--resume: the {scene.method} solver cannot resume from a checkpoint")
@@ -205,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scene (time-dependent moving boundary problem)", formatter_class=fmt)
     _add_scene_args(r)
-    r.add_argument("--method", choices=sorted(SOLVERS), help="override method.name")
+    r.add_argument("--method", choices=sorted(METHODS), help="override method.name")
     r.add_argument("--out", help="output folder (default: the scene's output.dir)")
     r.add_argument("--resume", metavar="DIR", help="continue a stopped run from DIR/checkpoint.npz")
     r.set_defaults(func=cmd_run)

@@ -21,10 +21,12 @@ as (2.5) derives it from ``v = -grad b``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .scene import FLUX_FORMS, TERMS, default, derived_Vd
 
 __all__ = [
     "TERMS",
@@ -36,15 +38,11 @@ __all__ = [
     "mass_rate",
 ]
 
-#: The terms of V_n a scene may switch on or off.
-TERMS = ("protrusion", "curvature", "flux")
-#: Allowed values of ``flux_form`` and the factor f multiplying Laplacian(b^2/2).
-FLUX_FORMS = {"half": 1.0, "full": 2.0}
-
 
 @dataclass(frozen=True)
 class ModelParams:
-    """Parameters of the scaled model (defaults: the paper's section 3).
+    """Parameters of the scaled model (defaults: the ``[model]`` keys of :data:`fem_cell.scene.SCHEMA`,
+    the paper's section 3).
 
     Attributes
     ----------
@@ -53,7 +51,8 @@ class ModelParams:
     beta : float
         Protrusion strength; the front speed is ``2 beta / s0^2`` (paper: 5).
     Vd : float
-        Retraction speed at the rear (paper: ``2 beta / pi^2``).
+        Retraction speed at the rear; default (``None``) ``2 beta / pi^2``, following ``beta``
+        (:func:`fem_cell.scene.derived_Vd`).
     C2 : float
         Curvature coefficient (paper: 1).
     gamma : float
@@ -67,15 +66,17 @@ class ModelParams:
         ``Laplacian(b^2)`` as printed in (4.1).
     """
 
-    b0: float = 20.0
-    beta: float = 5.0
-    Vd: float = field(default=2.0 * 5.0 / math.pi**2)
-    C2: float = 1.0
-    gamma: float = 1.0
-    terms: tuple[str, ...] = TERMS
-    flux_form: str = "half"
+    b0: float = default("model.b0")
+    beta: float = default("model.beta")
+    Vd: float = None  # type: ignore[assignment]  # derived from beta in __post_init__
+    C2: float = default("model.C2")
+    gamma: float = default("model.gamma")
+    terms: tuple[str, ...] = tuple(default("model.terms"))
+    flux_form: str = default("model.flux_form")
 
     def __post_init__(self) -> None:
+        if self.Vd is None:
+            object.__setattr__(self, "Vd", derived_Vd(self.beta))
         bad = [t for t in self.terms if t not in TERMS]
         if bad:
             raise ValueError(f"unknown V_n term(s) {bad}; allowed: {list(TERMS)}")
@@ -84,9 +85,7 @@ class ModelParams:
 
     @classmethod
     def paper(cls, **changes) -> "ModelParams":
-        """The paper's parameters, with ``Vd = 2 beta / pi^2`` following ``beta``."""
-        beta = changes.get("beta", 5.0)
-        changes.setdefault("Vd", 2.0 * beta / math.pi**2)
+        """The paper's parameters with some changed (``Vd`` follows ``beta`` unless given)."""
         return cls(**changes)
 
     def with_(self, **changes) -> "ModelParams":

@@ -19,15 +19,19 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
 from .errors import SceneError
-from .model import FLUX_FORMS, TERMS, ModelParams
+from .methods import METHODS
 from .shapes import SHAPE_KINDS, PolygonFileError, read_polygon_file, shape_polygon
 
-__all__ = ["SCHEMA", "Scene", "load_scene", "scene_from_dict", "parse_override", "to_toml"]
+if TYPE_CHECKING:  # pragma: no cover
+    from .model import ModelParams
+
+__all__ = ["SCHEMA", "TERMS", "FLUX_FORMS", "Scene", "default", "derived_Vd", "load_scene", "scene_from_dict",
+           "parse_override", "to_toml"]
 
 PAPER_H = 1.0 / 30.0
 PAPER_B0 = 20.0
@@ -59,6 +63,17 @@ def _nonneg(x) -> bool:
 
 POSITIVE = dict(check=_pos, allowed="a number > 0")
 NONNEG = dict(check=_nonneg, allowed="a number >= 0")
+
+#: The terms of V_n a scene may switch on or off (:mod:`fem_cell.model` gives their meaning).
+TERMS = ("protrusion", "curvature", "flux")
+#: Allowed values of ``model.flux_form`` and the factor f multiplying Laplacian(b^2/2).
+FLUX_FORMS = {"half": 1.0, "full": 2.0}
+
+
+def derived_Vd(beta: float) -> float:
+    """The default rear retraction speed ``Vd = 2 beta / pi^2`` (the paper's)."""
+    return 2.0 * beta / math.pi**2
+
 
 #: Every key of a scene, by section. Nested sections are written "method.fe".
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -98,8 +113,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "dt": Key("float", None, "time step; default: each method picks a stable one", optional=True, **POSITIVE),
     },
     "method": {
-        "name": Key("str", "fe", "solver: 'fe' (finite elements) or 'fd' (the paper's finite differences)",
-                    choices=("fe", "fd")),
+        "name": Key("str", "fe", "solver: " + ", ".join(f"'{k}' ({d})" for k, (_, d) in METHODS.items()),
+                    choices=tuple(METHODS)),
     },
     "method.fe": {
         "mesh_size": Key("float", 0.05, "target triangle size of the cell mesh", **POSITIVE),
@@ -178,6 +193,12 @@ DEFAULT_CENTER = {"circle": (0.0, 0.0), "ellipse": (0.0, 0.0), "peanut": (1.5, 1
 
 #: Cells of margin a shape must keep from the grid edge (ENO stencil + a band).
 FIT_MARGIN_CELLS = 3
+
+
+def default(dotted: str) -> Any:
+    """The schema default of a key: ``default("method.fe.cfl")`` (a copy; ``None`` for derived defaults)."""
+    sec, _, name = dotted.rpartition(".")
+    return copy.deepcopy(SCHEMA[sec][name].default)
 
 
 def _where(source: str, key: str) -> str:
@@ -367,7 +388,9 @@ def scene_from_dict(raw: dict, source: str = "<dict>", base_dir: Path | None = N
     model, shape, grid, time_ = values["model"], values["shape"], values["grid"], values["time"]
 
     if model["Vd"] is None:
-        model["Vd"] = 2.0 * model["beta"] / math.pi**2
+        model["Vd"] = derived_Vd(model["beta"])
+    from .model import ModelParams
+
     params = ModelParams(b0=model["b0"], beta=model["beta"], Vd=model["Vd"], C2=model["C2"],
                          gamma=model["gamma"], terms=tuple(model["terms"]), flux_form=model["flux_form"])
 

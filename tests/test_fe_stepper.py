@@ -98,16 +98,16 @@ def test_full_pipeline_balances(short_run):
 def test_stage_times_cover_the_pipeline(short_run):
     st, _ = short_run
     times = st.stage_times()
-    for k in ("contour", "mesh", "transfer", "newton", "flux", "extension", "eno", "reinit", "output"):
+    for k in ("contour", "mesh", "transfer", "newton", "flux", "boundary", "extension", "eno", "reinit", "output"):
         assert k in times
-    for k in ("mesh", "transfer", "newton", "flux", "extension", "eno"):
+    for k in ("mesh", "transfer", "newton", "flux", "boundary", "extension", "eno"):
         assert times[k] > 0
 
 
 def test_step_is_halved_when_the_cfl_asks():
     st = make_stepper(_scene())
     taken = st.advance(1.0)
-    vmax = st._last["maxV"]
+    vmax = st.record.maxV
     assert taken < 0.01 and taken == pytest.approx(1.0 / 2 ** round(math.log2(1.0 / taken)))
     assert st.t == taken and st.steps == 1
     assert vmax > 0

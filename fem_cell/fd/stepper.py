@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -47,6 +46,7 @@ from ..levelset.grid import Grid
 from ..levelset.reinit import reinitialize
 from ..model import area_rate, mass_rate, normal_speed
 from ..scene import Scene
+from ..stages import StageTimer
 from .geometry_pass import paper_geometry
 from .ftcs import ftcs_step, stable_dt_limit
 from .gradb import grad_b_forward
@@ -57,6 +57,9 @@ log = logging.getLogger(__name__)
 
 #: ``method.fd.reinit_subcell`` -> the ``subcell`` argument of :func:`fem_cell.levelset.reinit.reinitialize`.
 _SUBCELL = {"second-order": True, "rs": "rs", "none": False}
+
+#: Stages timed by :meth:`FDStepper.stage_times`.
+STAGES = ("gradb", "ftcs", "geometry", "speed", "advect", "reinit", "diagnostics")
 
 #: Default dt = h^2 / (DT_FACTOR f b0), as in the paper.
 DT_FACTOR = 5.0
@@ -127,7 +130,7 @@ class FDStepper:
         self._last_dt = math.nan
         log.info("fd: %d x %d nodes, h = %.6g, default dt = %.6g, options %s", *self.grid.shape, self.h,
                  self.suggested_dt(), self.opts)
-        self._times = dict(gradb=0.0, ftcs=0.0, geometry=0.0, speed=0.0, advect=0.0, reinit=0.0, diagnostics=0.0)
+        self.timer = StageTimer(STAGES)
 
     # --- Stepper protocol -------------------------------------------------------------------------------------
     def suggested_dt(self) -> float:
@@ -140,32 +143,25 @@ class FDStepper:
         p, o, h = self.params, self.opts, self.h
         if not dt > 0.0:
             raise SolverFailure(f"fd: time step {dt!r} is not positive", t=self.t, step=self.steps)
-        clock = time.perf_counter
-        t0 = clock()
+        timer = self.timer
         gradb = None
         if p.solves_b:
-            gradb = grad_b_forward(self.b, self.psi, h, p.b0, ghost=o.ghost, theta_min=o.theta_min,
-                                   outside=o.gradb_outside, band=o.extension_band, out=self._gradb)
-            t1 = clock()
-            b_new, bmax, bad = ftcs_step(self.b, self.psi, h, dt, p.b0, p.gamma, p.diffusion_factor,
-                                         ghost=o.ghost, theta_min=o.theta_min, out=self._b_new)
-            t2 = clock()
-            self._times["gradb"] += t1 - t0
-            self._times["ftcs"] += t2 - t1
-            t0 = t2
+            with timer("gradb"):
+                gradb = grad_b_forward(self.b, self.psi, h, p.b0, ghost=o.ghost, theta_min=o.theta_min,
+                                       outside=o.gradb_outside, band=o.extension_band, out=self._gradb)
+            with timer("ftcs"):
+                b_new, bmax, bad = ftcs_step(self.b, self.psi, h, dt, p.b0, p.gamma, p.diffusion_factor,
+                                             ghost=o.ghost, theta_min=o.theta_min, out=self._b_new)
             self._bmax = max(self._bmax, bmax)
             if bad or bmax > p.b0 * (1.0 + o.blowup_tol):
                 self._blow_up(dt, bmax, bad)
-        nx_, ny_, phi, kappa, P = paper_geometry(self.psi, h, clip=o.kappa_clip, out=self._geo)
-        self._P = self._perimeter(P)
-        t1 = clock()
-        V = normal_speed(p, phi, kappa, self._P, gradb)
-        t2 = clock()
-        psi = advect_eno2(self.psi, V * nx_, V * ny_, h, dt)
-        t3 = clock()
-        self._times["geometry"] += t1 - t0
-        self._times["speed"] += t2 - t1
-        self._times["advect"] += t3 - t2
+        with timer("geometry"):
+            nx_, ny_, phi, kappa, P = paper_geometry(self.psi, h, clip=o.kappa_clip, out=self._geo)
+            self._P = self._perimeter(P)
+        with timer("speed"):
+            V = normal_speed(p, phi, kappa, self._P, gradb)
+        with timer("advect"):
+            psi = advect_eno2(self.psi, V * nx_, V * ny_, h, dt)
         self._V = V
         self.steps += 1
         if self.steps % o.reinit_every == 0:
@@ -173,9 +169,9 @@ class FDStepper:
                 raise SolverFailure(f"fd: the level set became non-finite at t = {self.t + dt:.6g} "
                                     f"(step {self.steps}); reduce time.dt (used {dt:.4g})",
                                     t=self.t + dt, step=self.steps)
-            psi = reinitialize(psi, h, band=o.reinit_band, subcell=_SUBCELL[o.reinit_subcell],
-                               preserve_area=o.reinit_preserve_area)
-            self._times["reinit"] += clock() - t3
+            with timer("reinit"):
+                psi = reinitialize(psi, h, band=o.reinit_band, subcell=_SUBCELL[o.reinit_subcell],
+                                   preserve_area=o.reinit_preserve_area)
         self.psi = psi
         if p.solves_b:
             self.b, self._b_new = self._b_new, self.b
@@ -192,7 +188,10 @@ class FDStepper:
         ``(max b - b0)/b0`` over the steps since the previous call (<= 0 if
         the discrete maximum principle held).
         """
-        t0 = time.perf_counter()
+        with self.timer("diagnostics"):
+            return self._diagnostics()
+
+    def _diagnostics(self) -> dict[str, float]:
         psi, g = self.psi, self.grid
         xc, yc = centroid_psi_weighted(psi, g)
         xa, ya = centroid_area(psi, g)
@@ -215,11 +214,10 @@ class FDStepper:
         d["bmax_excess"] = (bmax - self.params.b0) / self.params.b0
         self._bmax = -math.inf
         d.update(self._balances(d["area_subcell"], d["perimeter_contour"]))
-        self._times["diagnostics"] += time.perf_counter() - t0
         return d
 
     def _balances(self, area: float, perimeter: float) -> dict[str, float | None]:
-        """Residuals of the two exact identities (issue 5), between this call and the previous one.
+        """Residuals of the two exact identities, between this call and the previous one.
 
         ``flux_integral`` = integral of |grad b| ds and ``mass`` = integral of
         b dx on the grid with the smoothed delta/Heaviside of width 1.5 h
@@ -275,7 +273,7 @@ class FDStepper:
 
     def stage_times(self) -> dict[str, float]:
         """Seconds spent per stage so far."""
-        return dict(self._times)
+        return self.timer.times()
 
     def save_state(self, path: Path) -> None:
         """``psi``, ``b``, ``t``, ``steps`` and the grid, as npz (read back by :func:`load_stepper`)."""

@@ -1,9 +1,18 @@
 """The finite-element moving-boundary solver: ``fem-cell run SCENE --method fe``.
 
-* :mod:`fem_cell.fe.stepper` -- :class:`FEStepper`, one remesh + Newton + level-set step (a ``timeloop.Stepper``)
-* :mod:`fem_cell.fe.meshing` -- boundary polygon -> gmsh mesh -> DOLFINx mesh
-* :mod:`fem_cell.fe.actin`   -- the Newton solve for b (transient and moving-frame steady)
-* :mod:`fem_cell.fe.flux`    -- |grad b| on the boundary (variationally consistent residual flux)
+The stages of one step, one module each:
+
+* :mod:`fem_cell.fe.boundary` -- the zero contour; points, phi, kappa, P and V_n on the boundary
+* :mod:`fem_cell.fe.meshing`  -- boundary polygon -> gmsh mesh -> DOLFINx mesh
+* :mod:`fem_cell.fe.transfer` -- b^n (and b^{n-1}) from the old mesh onto the new one, b0 outside
+* :mod:`fem_cell.fe.actin`    -- the Newton solve for b (transient and moving-frame steady)
+* :mod:`fem_cell.fe.flux`     -- |grad b| on the boundary (variationally consistent residual flux)
+* :mod:`fem_cell.fe.timestep` -- CFL limit, halvings, the cap from the previous step
+* :mod:`fem_cell.fe.motion`   -- extension of V_n, transport and curvature motion of psi, reinitialisation
+* :mod:`fem_cell.fe.stepper`  -- :class:`FEStepper` (a ``timeloop.Stepper``) runs them in order; :class:`FEOptions`
+
+and around them:
+
 * :mod:`fem_cell.fe.dolfinx_compat` -- the one adapter to DOLFINx's API across versions
 * :mod:`fem_cell.fe.output`  -- b on its moving mesh for ParaView
 * :mod:`fem_cell.fe.exact`   -- exact and reference solutions used to verify it

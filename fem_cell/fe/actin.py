@@ -10,8 +10,9 @@ form is compiled once per degree and reused on every mesh)::
 * steady moving frame (``c_t = 0``): ``f div(b grad b) + k b_x - gamma b = 0``,
 
 with ``b = b0`` on the boundary and ``f = params.diffusion_factor``.
-``b1, b2`` are the previous time levels, transferred from the previous mesh
-by :meth:`ActinSolver.set_mesh` (points outside the old mesh get ``b0``).
+``b1, b2`` are the previous time levels, moved from the previous mesh by
+:meth:`ActinSolver.set_mesh` with :func:`fem_cell.fe.transfer.transfer`
+(points outside the old mesh get ``b0``).
 
 Newton: Jacobian by ``ufl.derivative``, PETSc's own sparse LU (nested dissection), the update with homogeneous
 Dirichlet rows, converged when ``max|db| <= rtol max|b|`` (or the residual
@@ -31,14 +32,16 @@ from petsc4py import PETSc
 
 from . import dolfinx_compat as compat
 from .flux import BoundaryFlux, boundary_flux
-from ..model import ModelParams
 from .meshing import CellMesh
+from .transfer import TransferInfo, transfer
+from ..model import ModelParams
+from ..scene import SCHEMA, default
 
 __all__ = ["NewtonInfo", "TransferInfo", "ActinSolver", "solve_steady", "TIME_SCHEMES"]
 
 log = logging.getLogger(__name__)
 
-TIME_SCHEMES = ("bdf1", "bdf2")
+TIME_SCHEMES = SCHEMA["method.fe"]["time_scheme"].choices
 
 
 class NewtonInfo(NamedTuple):
@@ -63,42 +66,15 @@ class NewtonInfo(NamedTuple):
     reason: str
 
 
-class TransferInfo(NamedTuple):
-    """What moving b to a new mesh did.
-
-    Attributes
-    ----------
-    mass_old, mass_new : float
-        ``integral of b`` on the old mesh and of the transferred b on the new one.
-    area_old, area_new : float
-        Mesh areas.
-    outside : int
-        New dofs outside the old mesh (given ``b0``).
-    """
-
-    mass_old: float
-    mass_new: float
-    area_old: float
-    area_new: float
-    outside: int
-
-    @property
-    def mass_change(self) -> float:
-        """``mass_new - mass_old``."""
-        return self.mass_new - self.mass_old
-
-    def excess(self, b0: float) -> float:
-        """Mass change not explained by the swept area at density ``b0``: ``dM - b0 dA``."""
-        return self.mass_change - b0 * (self.area_new - self.area_old)
-
-
 class ActinSolver:
     """Backward Euler / BDF2 / steady Newton solver for b on changing meshes.
 
     Build once; call :meth:`set_mesh` for every new mesh (it transfers the
     previous levels), then :meth:`step` or :meth:`solve_steady`, then
-    :meth:`flux`. The forms are compiled on the first mesh only; on later
-    meshes DOLFINx finds them in the JIT cache (about 1 ms).
+    :meth:`flux`. The forms are compiled on the first mesh only and reused on
+    later meshes.
+
+    The defaults are those of the ``[method.fe]`` keys of :data:`fem_cell.scene.SCHEMA`.
 
     Parameters
     ----------
@@ -115,8 +91,9 @@ class ActinSolver:
         Newton iterations before giving up.
     """
 
-    def __init__(self, params: ModelParams, degree: int = 1, scheme: str = "bdf1",
-                 rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25):
+    def __init__(self, params: ModelParams, degree: int = default("method.fe.degree"),
+                 scheme: str = default("method.fe.time_scheme"), rtol: float = default("method.fe.newton_rtol"),
+                 atol: float = 1e-12, max_it: int = default("method.fe.newton_max_it")):
         if degree not in (1, 2):
             raise ValueError(f"degree must be 1 or 2, got {degree}")
         if scheme not in TIME_SCHEMES:
@@ -137,7 +114,7 @@ class ActinSolver:
         pc = self._ksp.getPC()
         pc.setType("lu")
         # PETSc's own LU: for these small serial systems (150-3000 dofs, a new sparsity every step) MUMPS's
-        # analysis and setup cost more than the factorisation (Newton 3.3 -> 1.6 ms per step at 585 cells).
+        # analysis and setup cost more than the factorisation (docs/fe_solver.md, Performance).
         pc.setFactorSolverType("petsc")
         pc.setFactorOrdering("nd")
 
@@ -158,35 +135,32 @@ class ActinSolver:
         TransferInfo or None
             ``None`` when nothing was transferred.
         """
-        old = None
-        if self.cell_mesh is not None and initial is None:
-            # b1 is the last accepted b (advance_levels), so its mass is that of b
-            old = (self.cell_mesh.mesh, self.b1, self.b2 if self._have_b2 else None,
-                   self._mass(self.b) if np.array_equal(self.b.x.array, self.b1.x.array) else self._mass(self.b1),
-                   self._area)
         msh = cell_mesh.mesh
         V = compat.function_space(msh, "Lagrange", self.degree)
-        self.cell_mesh, self.V = cell_mesh, V
-        self.b, self.b1, self.b2 = fem.Function(V), fem.Function(V), fem.Function(V)
+        # b before the levels: UFL numbers a form's coefficients in creation order, and the forms
+        # compiled on the first mesh are reused with that order on every later one
+        b = fem.Function(V)
+        moved = None
+        if self.cell_mesh is not None and initial is None:
+            # b1 is the last accepted b (advance_levels), so its mass is that of b
+            omass = self._mass(self.b) if np.array_equal(self.b.x.array, self.b1.x.array) else self._mass(self.b1)
+            oarea = self._area
+            moved = transfer([self.b1, self.b2] if self._have_b2 else [self.b1], self.cell_mesh.mesh, V,
+                             self.params.b0)
+        self.cell_mesh, self.V, self.b = cell_mesh, V, b
+        if moved is None:
+            self.b1, self.b2 = fem.Function(V), fem.Function(V)
+        else:
+            self.b1 = moved.functions[0]
+            self.b2 = moved.functions[1] if len(moved.functions) > 1 else fem.Function(V)
         self.b.name = "b"
         self._make_forms()
         info = None
-        if old is None:
+        if moved is None:
             self.b1.x.array[:] = self.params.b0 if initial is None else initial
             self._have_b2 = False
         else:
-            omesh, ob, ob2, omass, oarea = old
-            pts = V.tabulate_dof_coordinates()[:, :2]
-            cells = compat.locate_cells(omesh, compat.bb_tree(omesh), pts)
-            inside = cells >= 0
-            vals = np.full(len(pts), self.params.b0)
-            vals[inside] = compat.eval_function(ob, pts[inside], cells[inside])
-            self.b1.x.array[:] = vals
-            if ob2 is not None:
-                vals2 = np.full(len(pts), self.params.b0)
-                vals2[inside] = compat.eval_function(ob2, pts[inside], cells[inside])
-                self.b2.x.array[:] = vals2
-            info = TransferInfo(omass, self._mass(self.b1), oarea, self._area, int((~inside).sum()))
+            info = TransferInfo(omass, self._mass(self.b1), oarea, self._area, moved.outside)
         self.b.x.array[:] = self.b1.x.array
         self.b.x.array[self.bdofs] = self.params.b0
         self._flux = None
@@ -340,8 +314,9 @@ class ActinSolver:
         self._A = self._F = self._du = self._ksp = None
 
 
-def solve_steady(mesh: CellMesh, params: ModelParams, k: float = 0.0, degree: int = 1,
-                 b_init: Any = None, rtol: float = 1e-10, max_it: int = 25) -> tuple[Any, NewtonInfo]:
+def solve_steady(mesh: CellMesh, params: ModelParams, k: float = 0.0, degree: int = default("method.fe.degree"),
+                 b_init: Any = None, rtol: float = default("method.fe.newton_rtol"),
+                 max_it: int = default("method.fe.newton_max_it")) -> tuple[Any, NewtonInfo]:
     """Solve the steady moving-frame problem for b on a cell mesh.
 
     ``params.diffusion_factor * div(b grad b) + k b_x - gamma b = 0`` in the

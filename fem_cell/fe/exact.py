@@ -5,7 +5,7 @@ r"""Exact and reference solutions for verifying the FE solver.
   the first-order system ``b' = q/b``, ``q' = gamma b / f - q/r``
   (``q = b b'``) by :func:`scipy.integrate.solve_bvp` with its singular
   term ``S y / r`` (which enforces ``q(0) = 0``).
-* :class:`ShrinkingDisk`: the self-similar solution of issue 5,
+* :class:`ShrinkingDisk`: an exact self-similar solution,
   ``b(r, t) = e^{-gamma t} s^{-1/2} (C - r^2 / (16 sqrt(s)))`` with
   ``s = (1 - e^{-gamma t}) / (2 gamma)``, which solves
   ``b_t = Laplacian(b^2/2) - gamma b`` exactly (checked symbolically with

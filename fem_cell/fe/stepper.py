@@ -1,21 +1,20 @@
 r"""The FE moving-boundary solver as a :class:`fem_cell.timeloop.Stepper`: :class:`FEStepper`.
 
-One step from ``psi^n`` (background grid) and ``b^n`` (on the previous mesh)::
+One step from ``psi^n`` (background grid) and ``b^n`` (on the previous mesh), one module per stage::
 
-    contour     zero contour of psi^n (one component, no hole, off the edge)   levelset.contour
-    mesh        resampled at mesh_size on a periodic spline -> gmsh -> DOLFINx  remesh.mesh_polygon
-    transfer    b^n (and b^{n-1} for BDF2) onto the new mesh, b0 outside        actin.ActinSolver.set_mesh
-    newton      b^{n+1}: backward Euler (or BDF2), b = b0 on dOmega^n           actin.ActinSolver.step
-    flux        |grad b| at the boundary dofs (residual-based, lumped)          boundary_flux
-    boundary    points ~h apart on the boundary spline; |grad b| interpolated
-                there in arc length; phi, kappa from psi^n (bilinear
-                interpolation of the grid normals and curvature); P = spline length
-    speed       V_rest = V_n without the curvature term                         model.normal_speed
-    extension   V_rest to every grid node (closest point, constant along n)     levelset.extension
-    eno         psi^{n+1}: Godunov ENO2 + Heun for V_rest, then the curvature   levelset.advect,
-                motion by the semi-implicit step (Lie splitting)                levelset.curvature_si
-                (or "explicit": full V_n extended, ENO2 + Heun)
-    reinit      every J steps                                                   levelset.reinit
+    contour     zero contour of psi^n (one component, no hole, off the edge)   fe.boundary.cell_contour
+    mesh        resampled at mesh_size on a periodic spline -> gmsh -> DOLFINx  fe.meshing
+    transfer    b^n (and b^{n-1} for BDF2) onto the new mesh, b0 outside        fe.transfer
+    newton      b^{n+1}: backward Euler (or BDF2), b = b0 on dOmega^n           fe.actin
+    flux        |grad b| at the boundary dofs (residual-based, lumped)          fe.flux
+    boundary    points ~h apart on the boundary spline; |grad b| interpolated   fe.boundary
+                there in arc length; phi, kappa from psi^n; P = spline length;
+                V_n (model.normal_speed) and its explicitly moved part
+    dt          CFL limit of this step's speed, halvings, cap for the next      fe.timestep
+    extension   V to the grid nodes near the interface (closest point)          fe.motion
+    eno         psi^{n+1}: Godunov ENO2 + Heun for V, then the semi-implicit     fe.motion
+                curvature step (Lie splitting), or the full V explicitly
+    reinit      every J steps                                                   fe.motion
 
 Without the ``"flux"`` term b is not solved at all (no mesh, no Newton): the
 boundary fields come from the spline fitted to the contour.
@@ -23,81 +22,98 @@ boundary fields come from the spline fitted to the contour.
 ``b^{n+1}`` is solved on ``Omega^n`` and the boundary then moves with the
 flux of ``b^{n+1}`` (a first-order splitting of the geometry from b; the
 remeshing itself costs ``O(h^{p+1} / dt)``, see ``docs/fe_solver.md``).
-
-The time step: b is implicit, so only the level set limits dt: the
-advective CFL of ``V_rest`` (curvature semi-implicit). :meth:`FEStepper.advance`
-takes ``dt / 2^k`` when the CFL of this step's speed or the Newton solve
-asks for it (a few halvings at most, then :class:`~fem_cell.errors.SolverFailure`).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import time
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import map_coordinates
 
-from .actin import ActinSolver
 from ..errors import SceneError, SolverFailure
-from ..levelset.advect import advect_normal
-from ..levelset.contour import contour_set
-from ..levelset.curvature_si import SemiImplicitCurvature
 from ..levelset.distance import signed_distance
-from ..levelset.extension import extend_from_boundary
-from ..levelset.geometry import area_subcell, curvature, normals
+from ..levelset.geometry import area_subcell
 from ..levelset.grid import Grid
-from ..levelset.reinit import reinitialize
 from ..levelset.window import recenter
-from ..model import area_rate, mass_rate, normal_speed
-from .meshing import mesh_polygon, resample_polygon
+from ..model import area_rate, mass_rate, protrusion_coefficients
 from ..scene import Scene
 from ..shapes import polygon_area, polygon_centroid, polygon_perimeter
+from ..stages import StageTimer
+from .actin import ActinSolver, NewtonInfo
+from .boundary import BoundarySpeed, boundary_geometry, boundary_speed, cell_contour, flux_on_boundary, sample_boundary
+from .flux import BoundaryFlux
+from .meshing import ResampledBoundary, mesh_polygon, resample_polygon
+from .motion import REINIT_BAND, LevelSetMotion
+from .timestep import MAX_HALVINGS, StepControl
+from .transfer import TransferInfo
 
-__all__ = ["FEStepper", "load_stepper", "boundary_geometry", "STAGES"]
+__all__ = ["FEStepper", "FEOptions", "StepRecord", "load_stepper", "boundary_geometry", "STAGES"]
 
 log = logging.getLogger(__name__)
 
 #: Stages timed by :meth:`FEStepper.stage_times`.
-STAGES = ("contour", "mesh", "transfer", "newton", "flux", "extension", "eno", "reinit", "output", "diagnostics")
-
-#: Largest number of dt halvings in one step (Newton failure or CFL excess).
-MAX_HALVINGS = 6
-#: Reinitialisation band (grid cells).
-REINIT_BAND = 20.0
-#: V is extended to the nodes within this many cells of the interface (0 beyond). The interface moves
-#: at most cfl cells per step and psi is reinitialised every J steps, so the band edge never comes near it.
-EXTENSION_BAND = 30.0
+STAGES = ("contour", "mesh", "transfer", "newton", "flux", "boundary", "extension", "eno", "reinit", "output",
+          "diagnostics")
 
 
-def boundary_geometry(psi: NDArray[np.float64], grid: Grid, points: NDArray[np.float64]
-                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Normal angle ``phi`` and curvature ``kappa`` of psi at boundary points.
+@dataclass(frozen=True)
+class FEOptions:
+    """The ``[method.fe]`` settings; keys, defaults and bounds are those of :data:`fem_cell.scene.SCHEMA`."""
 
-    The grid normals (central differences) and curvature
-    (:func:`fem_cell.levelset.geometry.curvature`) are interpolated
-    bilinearly to the points; ``phi = atan2(n_y, n_x)`` of the interpolated
-    normal (interpolating the angle itself would break at ``+-pi``). Second
-    order for a smooth psi (tested in ``tests/test_fe_stepper.py``), and the
-    same grid formulas as the FD reference.
-    """
-    coords = np.vstack([(points[:, 0] - grid.x0) / grid.h, (points[:, 1] - grid.y0) / grid.h])
-    # Only the block of nodes around the points (plus 2 for the 3x3 stencils): the same values at the nodes
-    # the interpolation reads as on the whole grid, at a fraction of the cost (the cell covers ~5% of it).
-    lo = np.maximum(np.floor(coords.min(axis=1)).astype(int) - 2, 0)
-    hi = np.minimum(np.floor(coords.max(axis=1)).astype(int) + 4, grid.shape)
-    block = psi[lo[0]:hi[0], lo[1]:hi[1]]
-    coords -= lo[:, None]
-    nx_, ny_ = normals(block, grid.h)
-    kap = curvature(block, grid.h)
-    ax = map_coordinates(nx_, coords, order=1, mode="nearest")
-    ay = map_coordinates(ny_, coords, order=1, mode="nearest")
-    k = map_coordinates(kap, coords, order=1, mode="nearest")
-    return np.arctan2(ay, ax), k
+    mesh_size: float
+    degree: int
+    curved: bool
+    time_scheme: str
+    curvature: str
+    cfl: float
+    reinit_every: int
+    newton_rtol: float
+    newton_max_it: int
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> "FEOptions":
+        """The options of a validated scene (the scene has checked types, choices and bounds)."""
+        values = scene.values["method.fe"]
+        return cls(**{f.name: values[f.name] for f in fields(cls)})
+
+    @property
+    def order(self) -> int:
+        """Geometry order of the cell mesh (2: curved boundary cells)."""
+        return 2 if self.curved else 1
+
+    @property
+    def semi_implicit(self) -> bool:
+        """Whether the curvature term is moved by the semi-implicit step."""
+        return self.curvature == "semi-implicit"
+
+
+class Trial(NamedTuple):
+    """One try of the boundary stages at a step size: the b solve and the speed it gives."""
+
+    newton: NewtonInfo | None
+    flux: BoundaryFlux | None
+    speed: BoundarySpeed
+
+
+@dataclass
+class StepRecord:
+    """What the last accepted step did (the extra columns of :meth:`FEStepper.diagnostics`)."""
+
+    dt: float
+    maxV: float
+    area_rate: float
+    mesh_contour: NDArray[np.float64]
+    flux_integral: float | None = None
+    mass: float | None = None
+    cells: int | None = None
+    newton_its: int | None = None
+    mass_balance: float | None = None
+    transfer_excess: float | None = None
 
 
 class FEStepper:
@@ -106,9 +122,7 @@ class FEStepper:
     Parameters
     ----------
     scene : Scene
-        ``[method.fe]`` keys: ``mesh_size``, ``degree``, ``curved``,
-        ``time_scheme``, ``curvature``, ``cfl``, ``reinit_every``,
-        ``newton_rtol``, ``newton_max_it``.
+        ``[method.fe]`` keys (:class:`FEOptions`).
 
     Attributes
     ----------
@@ -117,6 +131,8 @@ class FEStepper:
         Level set at :attr:`t`.
     solver : ActinSolver or None
         The b solver (``None`` without the flux term).
+    record : StepRecord or None
+        The last accepted step.
     """
 
     name = "fe"
@@ -124,6 +140,7 @@ class FEStepper:
     def __init__(self, scene: Scene):
         self.scene = scene
         self.params = p = scene.params
+        self.opts = o = FEOptions.from_scene(scene)
         self.grid = Grid.from_extent(scene.extent, scene.h)
         self.h = self.grid.h
         lim = REINIT_BAND * self.grid.h
@@ -131,27 +148,22 @@ class FEStepper:
         self.t = 0.0
         self.steps = 0
         self.velocity_lag = 1
-        self.mesh_size = float(scene["method.fe.mesh_size"])
-        self.degree = int(scene["method.fe.degree"])
-        self.order = 2 if scene["method.fe.curved"] else 1
-        self.curvature_mode = scene["method.fe.curvature"]
-        self.cfl = float(scene["method.fe.cfl"])
-        self.reinit_every = int(scene["method.fe.reinit_every"])
         self.follow = bool(scene["grid.follow"])
-        if self.mesh_size > 0.25 * math.sqrt(max(polygon_area(scene.polygon), 0.0)):
-            raise SceneError(f"{scene.source}: method.fe.mesh_size = {self.mesh_size:g} is too coarse for a cell "
+        if o.mesh_size > 0.25 * math.sqrt(max(polygon_area(scene.polygon), 0.0)):
+            raise SceneError(f"{scene.source}: method.fe.mesh_size = {o.mesh_size:g} is too coarse for a cell "
                              f"of area {polygon_area(scene.polygon):.3g}: use at most a quarter of sqrt(area)")
         self.solver = None
         if p.solves_b:
-            self.solver = ActinSolver(p, degree=self.degree, scheme=scene["method.fe.time_scheme"],
-                                      rtol=scene["method.fe.newton_rtol"], max_it=scene["method.fe.newton_max_it"])
-        self._times = {k: 0.0 for k in STAGES}
-        self._si: dict[float, SemiImplicitCurvature] = {}
+            self.solver = ActinSolver(p, degree=o.degree, scheme=o.time_scheme, rtol=o.newton_rtol,
+                                      max_it=o.newton_max_it)
+        self.timer = StageTimer(STAGES)
+        self.control = StepControl(o.cfl, self.h)
+        self.motion = LevelSetMotion(p, o.semi_implicit)
+        self.record: StepRecord | None = None
+        self._newton_last: NewtonInfo | None = None
         self._contour_cache: tuple[int, NDArray[np.float64]] | None = None
-        self._last: dict[str, Any] = {}
         self._diag_prev: tuple[float, float] | None = None  # (t, area) of the previous diagnostics
         self._mesh_prev: tuple[float, float] | None = None  # (area, mass) of the previous accepted b
-        self._dt_cap = math.inf
         self._out_pvd = None
 
     # --- Stepper protocol -------------------------------------------------------------------------------------
@@ -163,88 +175,52 @@ class FEStepper:
         with the explicit curvature option also ``dt <= h^2 / (4 C2)``.
         :meth:`advance` halves a step whose actual speed needs it.
         """
-        from ..model import protrusion_coefficients
-
+        p, o = self.params, self.opts
         P = polygon_perimeter(self.scene.polygon)
-        a, b = protrusion_coefficients(self.params, P)
-        vmax = abs(a) + abs(b) + (1.0 if self.params.solves_b else 0.0)
-        if "curvature" in self.params.terms:
-            vmax += 0.0 if self.curvature_mode == "semi-implicit" else self.params.C2 / max(P / (2 * math.pi), self.h)
-        dt = self.cfl * self.h / max(vmax, 1e-12)
-        if self.curvature_mode == "explicit" and "curvature" in self.params.terms and self.params.C2 > 0:
-            dt = min(dt, self.h**2 / (4.0 * self.params.C2))
+        a, b = protrusion_coefficients(p, P)
+        vmax = abs(a) + abs(b) + (1.0 if p.solves_b else 0.0)
+        if "curvature" in p.terms:
+            vmax += 0.0 if o.semi_implicit else p.C2 / max(P / (2 * math.pi), self.h)
+        dt = o.cfl * self.h / max(vmax, 1e-12)
+        if not o.semi_implicit and "curvature" in p.terms and p.C2 > 0:
+            dt = min(dt, self.h**2 / (4.0 * p.C2))
         return dt
 
     def advance(self, dt: float) -> float:
         """One step of at most ``dt``; returns the step taken."""
         if not (dt > 0 and math.isfinite(dt)):
             raise SolverFailure(f"fe: time step {dt!r} is not a positive number", t=self.t, step=self.steps)
-        clock = time.perf_counter
-        T = self._times
-        t0 = clock()
-        poly = self._contour()
-        t1 = clock()
-        T["contour"] += t1 - t0
-        transfer = None
-        rb = resample_polygon(poly, self.mesh_size, thin=0.25 * self.h)
-        if self.solver is not None:
-            cm = mesh_polygon(rb, self.mesh_size, order=self.order)
-            t2 = clock()
-            T["mesh"] += t2 - t1
-            transfer = self.solver.set_mesh(cm)
-            T["transfer"] += clock() - t2
-        # Start from the largest dt / 2^k the last step's speed allowed (saves a Newton solve per step).
-        step_dt = dt
-        while step_dt > self._dt_cap * (1.0 + 1e-9) and step_dt > dt / 2**MAX_HALVINGS:
-            step_dt *= 0.5
-        for attempt in range(MAX_HALVINGS + 1):
-            fields = self._boundary_fields(rb, step_dt)
-            if fields is None:  # Newton failed: halve
-                step_dt *= 0.5
-                continue
-            vmax = float(np.abs(fields["V_move"]).max())
-            limit = self.cfl * self.h / max(vmax, 1e-300)
-            if step_dt > limit * (1.0 + 1e-9) and attempt < MAX_HALVINGS:
-                while step_dt > limit * (1.0 + 1e-9):
-                    step_dt *= 0.5
-                log.info("fe: t = %.6g: max|V| = %.3g asks for dt <= %.3g, step halved to %.3g", self.t, vmax,
-                         limit, step_dt)
-                continue
-            break
-        else:
-            info = self._last.get("newton")
+        timer = self.timer
+        with timer("contour"):
+            poly = self._contour()
+        with timer("mesh"):
+            rb = resample_polygon(poly, self.opts.mesh_size, thin=0.25 * self.h)
+        transfer = self._remesh(rb)
+        sample = sample_boundary(rb, self.h)
+        attempt = self.control.take(dt, lambda d: self._trial(sample, d), lambda tr: tr.speed.vmax, t=self.t)
+        if attempt is None:
             raise SolverFailure(
                 f"fe: Newton did not converge at t = {self.t:.6g} (step {self.steps + 1}) even after {MAX_HALVINGS} "
-                f"halvings of dt = {dt:.4g} (last: {info}); reduce time.dt or refine method.fe.mesh_size",
-                t=self.t, step=self.steps)
-        self._dt_cap = self.cfl * self.h / max(float(np.abs(fields["V_move"]).max()), 1e-300)
-        t3 = clock()
-        Vg = extend_from_boundary(self.grid, self.psi, fields["points"], fields["V_move"], band=EXTENSION_BAND,
-                                  fill=0.0)
-        t4 = clock()
-        T["extension"] += t4 - t3
-        psi = self._move(Vg, step_dt)
-        t5 = clock()
-        T["eno"] += t5 - t4
-        if not np.all(np.isfinite(psi)):
-            raise SolverFailure(f"fe: the level set became non-finite at t = {self.t + step_dt:.6g} "
-                                f"(step {self.steps + 1}); reduce time.dt (used {step_dt:.4g})",
-                                t=self.t + step_dt, step=self.steps + 1)
+                f"halvings of dt = {dt:.4g} (last: {self._newton_last}); reduce time.dt or refine "
+                "method.fe.mesh_size", t=self.t, step=self.steps)
+        step_dt, trial = attempt
+        with timer("extension"):
+            Vg = self.motion.extend(self.grid, self.psi, trial.speed.points, trial.speed.V_explicit)
+        with timer("eno"):
+            psi = self.motion.move(self.grid, self.psi, Vg, step_dt)
+        self._check_finite(psi, step_dt)
         self.steps += 1
-        if self.steps % self.reinit_every == 0:
-            psi = self._reinit(psi)
-            T["reinit"] += clock() - t5
-        # accept
+        if self.steps % self.opts.reinit_every == 0:
+            with timer("reinit"):
+                psi = self.motion.reinit(psi, self.h)
         if self.solver is not None:
             self.solver.advance_levels()
-        self._accept(fields, transfer, step_dt)
+        self._accept(trial, transfer, step_dt, poly)
         self.psi = psi
         self.t += step_dt
         self._contour_cache = None
         if self.follow:
-            xc, yc = polygon_centroid(self._contour())
-            self.grid, (self.psi,), _ = recenter(self.grid, self.psi, centroid=(xc, yc))
-            self._contour_cache = None
+            self._recenter()
         return step_dt
 
     def diagnostics(self) -> dict[str, float]:
@@ -253,35 +229,30 @@ class FEStepper:
         Extra keys: ``area_subcell`` (from psi), ``dt``, ``cells``,
         ``newton_its``, ``mass`` (integral of b on the mesh), ``flux_integral``
         (integral of |grad b| ds), ``maxV``, and the residuals of the two
-        identities of issue 5: ``area_balance = dA/dt - area_rate(P, flux)``
+        exact identities ``area_balance = dA/dt - area_rate(P, flux)``
         (dA/dt from consecutive contour areas) and ``mass_balance = dM/dt -
         mass_rate(flux, dA_mesh/dt, M)`` (consecutive b solves and mesh
         areas), plus ``transfer_excess`` (mass the last transfer changed beyond
         ``b0 dA``).
         """
-        t0 = time.perf_counter()
-        poly = self._contour()
-        area = polygon_area(poly)
-        xc, yc = polygon_centroid(poly)
-        d: dict[str, float | None] = {
-            "area": area, "perimeter": polygon_perimeter(poly), "xc": float(xc), "yc": float(yc),
-            "area_subcell": area_subcell(self.psi, self.grid),
-        }
-        L = self._last
-        d["dt"] = L.get("dt")
-        d["cells"] = L.get("cells")
-        d["newton_its"] = L.get("newton_its")
-        d["mass"] = L.get("mass")
-        d["flux_integral"] = L.get("flux_abs")
-        d["maxV"] = L.get("maxV")
-        d["area_balance"] = None
-        if self._diag_prev is not None and self.t > self._diag_prev[0] and "area_rate" in L:
-            dA = (area - self._diag_prev[1]) / (self.t - self._diag_prev[0])
-            d["area_balance"] = dA - L["area_rate"]
-        d["mass_balance"] = L.get("mass_balance")
-        d["transfer_excess"] = L.get("transfer_excess")
-        self._diag_prev = (self.t, area)
-        self._times["diagnostics"] += time.perf_counter() - t0
+        with self.timer("diagnostics"):
+            poly = self._contour()
+            area = polygon_area(poly)
+            xc, yc = polygon_centroid(poly)
+            d: dict[str, float | None] = {
+                "area": area, "perimeter": polygon_perimeter(poly), "xc": float(xc), "yc": float(yc),
+                "area_subcell": area_subcell(self.psi, self.grid),
+            }
+            r = self.record
+            for key in ("dt", "cells", "newton_its", "mass", "flux_integral", "maxV"):
+                d[key] = getattr(r, key) if r is not None else None
+            d["area_balance"] = None
+            if self._diag_prev is not None and self.t > self._diag_prev[0] and r is not None:
+                dA = (area - self._diag_prev[1]) / (self.t - self._diag_prev[0])
+                d["area_balance"] = dA - r.area_rate
+            d["mass_balance"] = r.mass_balance if r is not None else None
+            d["transfer_excess"] = r.transfer_excess if r is not None else None
+            self._diag_prev = (self.t, area)
         return d
 
     def boundary(self) -> NDArray[np.float64]:
@@ -296,36 +267,36 @@ class FEStepper:
         """
         from ..io import PVDCollection, write_image_vti
 
-        t0 = time.perf_counter()
-        out_dir = Path(out_dir)
-        if self._out_pvd is None or self._out_pvd[0] != out_dir:
-            self._out_pvd = (out_dir, PVDCollection(out_dir / "fe_psi.pvd"), PVDCollection(out_dir / "fe_b.pvd"))
-        _, pvd_psi, pvd_b = self._out_pvd
-        files = []
-        f = write_image_vti(out_dir / f"fe_psi_{index:04d}.vti", (self.grid.x0, self.grid.y0), self.h,
-                            {"psi": self.psi})
-        pvd_psi.add(self.t, f)
-        files.append(f)
-        if self.solver is not None and self.solver.cell_mesh is not None:
-            from .output import write_function_vtk
+        with self.timer("output"):
+            out_dir = Path(out_dir)
+            if self._out_pvd is None or self._out_pvd[0] != out_dir:
+                self._out_pvd = (out_dir, PVDCollection(out_dir / "fe_psi.pvd"), PVDCollection(out_dir / "fe_b.pvd"))
+            _, pvd_psi, pvd_b = self._out_pvd
+            files = []
+            f = write_image_vti(out_dir / f"fe_psi_{index:04d}.vti", (self.grid.x0, self.grid.y0), self.h,
+                                {"psi": self.psi})
+            pvd_psi.add(self.t, f)
+            files.append(f)
+            if self.solver is not None and self.solver.cell_mesh is not None:
+                from .output import write_function_vtk
 
-            fb = write_function_vtk(out_dir / "fe_b", f"b_{index:04d}", self.solver.b, self.t)
-            pvd_b.add(self.t, fb)
-            files.append(fb)
-        self._times["output"] += time.perf_counter() - t0
+                fb = write_function_vtk(out_dir / "fe_b", f"b_{index:04d}", self.solver.b, self.t)
+                pvd_b.add(self.t, fb)
+                files.append(fb)
         return files
 
     def stage_times(self) -> dict[str, float]:
         """Seconds spent per stage so far."""
-        return dict(self._times)
+        return self.timer.times()
 
     def save_state(self, path: Path) -> None:
         """psi, grid, t, steps, and b with its dof coordinates and the contour its mesh came from (npz)."""
         g = self.grid
         extra: dict[str, Any] = {}
         if self.solver is not None and self.solver.cell_mesh is not None:
+            contour = self.record.mesh_contour if self.record is not None else np.zeros((0, 2))
             extra = dict(b=self.solver.b1.x.array.copy(), b_dofs=self.solver.V.tabulate_dof_coordinates()[:, :2],
-                         mesh_contour=self._last.get("mesh_contour", np.zeros((0, 2))))
+                         mesh_contour=contour)
         np.savez(Path(path), psi=self.psi, t=self.t, steps=self.steps,
                  grid=np.array([g.x0, g.y0, g.h, g.nx, g.ny]), **extra)
 
@@ -333,14 +304,15 @@ class FEStepper:
         """Restore a state written by :meth:`save_state`: psi exactly, b by re-meshing the saved contour."""
         from scipy.spatial import cKDTree
 
+        o = self.opts
         with np.load(Path(path)) as z:
             g = z["grid"]
             self.grid = Grid(float(g[0]), float(g[1]), float(g[2]), int(g[3]), int(g[4]))
             self.psi = z["psi"].copy()
             self.t, self.steps = float(z["t"]), int(z["steps"])
             if self.solver is not None and "b" in z and len(z["mesh_contour"]):
-                rb = resample_polygon(z["mesh_contour"], self.mesh_size, thin=0.25 * self.h)
-                self.solver.set_mesh(mesh_polygon(rb, self.mesh_size, order=self.order))
+                rb = resample_polygon(z["mesh_contour"], o.mesh_size, thin=0.25 * self.h)
+                self.solver.set_mesh(mesh_polygon(rb, o.mesh_size, order=o.order))
                 x = self.solver.V.tabulate_dof_coordinates()[:, :2]
                 dist, idx = cKDTree(z["b_dofs"]).query(x)
                 self.solver.b1.x.array[:] = z["b"][idx]
@@ -349,114 +321,68 @@ class FEStepper:
                     log.warning("fe: resumed b by nearest dof (mesh differs by %.3g)", dist.max())
         self._contour_cache = None
 
-    # --- the step's pieces ------------------------------------------------------------------------------------
+    # --- the stages -------------------------------------------------------------------------------------------
     def _contour(self) -> NDArray[np.float64]:
         if self._contour_cache is not None and self._contour_cache[0] == id(self.psi):
             return self._contour_cache[1]
-        cs = contour_set(self.psi, self.grid)
-        if not cs.polygons:
-            raise SolverFailure(f"fe: the cell vanished (no zero contour) at t = {self.t:.6g}", t=self.t,
-                                step=self.steps)
-        if cs.touches_edge:
-            raise SolverFailure(f"fe: the cell reached the edge of the grid at t = {self.t:.6g}; enlarge "
-                                "grid.extent or set grid.follow = true", t=self.t, step=self.steps)
-        if cs.n_components != 1 or cs.n_holes:
-            raise SolverFailure(f"fe: the cell's boundary split into {cs.n_components} pieces with {cs.n_holes} "
-                                f"hole(s) at t = {self.t:.6g} (step {self.steps}): a topology change the FE "
-                                "mesh cannot follow", t=self.t, step=self.steps)
-        poly = cs.polygons[0]
+        poly = cell_contour(self.psi, self.grid, self.t, self.steps)
         self._contour_cache = (id(self.psi), poly)
         return poly
 
-    def _boundary_fields(self, rb, dt: float) -> dict[str, Any] | None:
-        """b step (if solved), |grad b|, phi, kappa, V at the boundary points; None when Newton fails."""
-        clock = time.perf_counter
-        p = self.params
-        grad_b = None
-        out: dict[str, Any] = {}
+    def _remesh(self, rb: ResampledBoundary) -> TransferInfo | None:
+        """Mesh ``rb`` and move b onto it (nothing without the flux term)."""
+        if self.solver is None:
+            return None
+        with self.timer("mesh"):
+            cm = mesh_polygon(rb, self.opts.mesh_size, order=self.opts.order)
+        with self.timer("transfer"):
+            return self.solver.set_mesh(cm)
+
+    def _trial(self, sample, dt: float) -> Trial | None:
+        """b step (if solved), its flux and V_n at the sample points; ``None`` when Newton fails."""
+        newton = flux = grad_b = None
         if self.solver is not None:
-            t0 = clock()
-            info = self.solver.step(dt)
-            self._times["newton"] += clock() - t0
-            self._last["newton"] = info
-            if not info.converged:
-                log.warning("fe: Newton %s after %d iterations at t = %.6g, dt = %.3g: halving dt", info.reason,
-                            info.iterations, self.t, dt)
+            with self.timer("newton"):
+                newton = self._newton_last = self.solver.step(dt)
+            if not newton.converged:
+                log.warning("fe: Newton %s after %d iterations at t = %.6g, dt = %.3g: halving dt", newton.reason,
+                            newton.iterations, self.t, dt)
                 return None
-            t1 = clock()
-            fl = self.solver.flux()
-            out.update(newton_its=info.iterations, flux=fl)
-        else:
-            t1 = clock()
-            fl = None
-        # V is evaluated at points about h apart on the boundary spline (not only at the mesh's boundary
-        # dofs): the extension interpolates linearly between them, and a mesh-size spacing would put an
-        # O(mesh_size^2) floor under the motion. |grad b| is interpolated periodically in arc length.
-        L = rb.length
-        n = max(len(rb.points), int(math.ceil(L / self.h)))
-        s = np.arange(n) * (L / n)
-        pts = rb.spline(s)
-        if fl is not None:
-            grad_b = np.interp(s, fl.arclength, fl.grad_b, period=L)
-        phi, kappa = boundary_geometry(self.psi, self.grid, pts)
-        P = L
-        V_full = normal_speed(p, phi, kappa, P, grad_b)
-        if self.curvature_mode == "semi-implicit":
-            V_move = normal_speed(p, phi, np.zeros_like(kappa), P, grad_b)  # the curvature term is implicit
-        else:
-            V_move = V_full
-        self._times["flux"] += clock() - t1
-        out.update(points=pts, phi=phi, kappa=kappa, P=P, V_full=V_full, V_move=V_move, grad_b=grad_b)
-        return out
+            with self.timer("flux"):
+                flux = self.solver.flux()
+            grad_b = flux_on_boundary(flux, sample)
+        with self.timer("boundary"):
+            speed = boundary_speed(sample, self.psi, self.grid, self.params, grad_b, self.opts.semi_implicit)
+        return Trial(newton, flux, speed)
 
-    def _reinit(self, psi: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Reinitialise in the band, then clamp ``|psi| <= REINIT_BAND h`` beyond it.
+    def _check_finite(self, psi: NDArray[np.float64], dt: float) -> None:
+        if not np.all(np.isfinite(psi)):
+            raise SolverFailure(f"fe: the level set became non-finite at t = {self.t + dt:.6g} "
+                                f"(step {self.steps + 1}); reduce time.dt (used {dt:.4g})",
+                                t=self.t + dt, step=self.steps + 1)
 
-        V is extended to a band only (:data:`EXTENSION_BAND`), so psi far
-        from the interface does not move; the clamp keeps those stale values
-        of the right sign and harmless when the interface comes near.
-        """
-        psi = reinitialize(psi, self.h, band=REINIT_BAND)
-        lim = REINIT_BAND * self.h
-        return np.clip(psi, -lim, lim, out=psi)
+    def _recenter(self) -> None:
+        xc, yc = polygon_centroid(self._contour())
+        self.grid, (self.psi,), _ = recenter(self.grid, self.psi, centroid=(xc, yc))
+        self._contour_cache = None
 
-    def _move(self, Vg: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-        """psi^{n+1}: ``psi_t + V |grad psi| = 0`` by Godunov ENO2 + Heun, then (semi-implicit mode)
-        the curvature motion ``psi_t = C2 kappa |grad psi|`` by the semi-implicit step.
-
-        Splitting the two (Lie) instead of handing V to the semi-implicit step as its explicit part keeps
-        the dominant protrusion motion second order in time (Heun): on the flux-free circle the centroid
-        error went from 6.3e-3 to 1.3e-3 at h = 1/30 (translation and curvature flow commute for a circle).
-        """
-        p = self.params
-        psi = advect_normal(self.psi, Vg, self.h, dt)
-        if self.curvature_mode == "semi-implicit" and "curvature" in p.terms and p.C2 > 0:
-            si = self._si.get(dt)
-            if si is None or si.grid.shape != self.grid.shape:
-                si = self._si[dt] = SemiImplicitCurvature(self.grid, dt, p.C2)
-            psi = si.step(psi, None)
-        return psi
-
-    def _accept(self, fields: dict[str, Any], transfer, dt: float) -> None:
-        p, L = self.params, self._last
-        L["dt"] = dt
-        L["maxV"] = float(np.abs(fields["V_full"]).max())
-        fl = fields.get("flux")
+    def _accept(self, trial: Trial, transfer: TransferInfo | None, dt: float, contour: NDArray[np.float64]) -> None:
+        p, fl = self.params, trial.flux
         flux_abs = fl.abs_integral if fl is not None else 0.0
-        L["flux_abs"] = flux_abs if fl is not None else None
-        L["area_rate"] = area_rate(p, fields["P"], flux_abs)
-        L["mesh_contour"] = self._contour()
+        rec = StepRecord(dt=dt, maxV=float(np.abs(trial.speed.V).max()),
+                         area_rate=area_rate(p, trial.speed.perimeter, flux_abs), mesh_contour=contour,
+                         flux_integral=flux_abs if fl is not None else None)
         if self.solver is not None:
             s = self.solver
             M, A = s.mass(), s.area
-            L["mass"], L["cells"], L["newton_its"] = M, s.cell_mesh.num_cells, fields["newton_its"]
+            rec.mass, rec.cells, rec.newton_its = M, s.cell_mesh.num_cells, trial.newton.iterations
             if self._mesh_prev is not None:
                 A0, M0 = self._mesh_prev
-                dAdt = (A - A0) / dt
-                L["mass_balance"] = (M - M0) / dt - mass_rate(p, fl.integral, dAdt, M)
+                rec.mass_balance = (M - M0) / dt - mass_rate(p, fl.integral, (A - A0) / dt, M)
             if transfer is not None:
-                L["transfer_excess"] = transfer.excess(p.b0)
+                rec.transfer_excess = transfer.excess(p.b0)
             self._mesh_prev = (A, M)
+        self.record = rec
 
 
 def load_stepper(scene: Scene, path: Path) -> FEStepper:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import importlib
 import logging
 import math
 import time
@@ -73,15 +72,15 @@ def run_case(scene: Scene, out_dir: Path, label: str, settings: Mapping[str, Any
     A :class:`SolverFailure` is not an error here: it is recorded as
     ``status = "failed"`` with its message (the stability map needs it).
     """
+    from ..methods import make_stepper
     from ..timeloop import run
 
     settings = dict(settings or {})
     scene = scene.with_changes(**{"output.fields": False, "output.plots": False, **settings})
-    mod = importlib.import_module({"fd": "fem_cell.fd", "fe": "fem_cell.fe"}[scene.method])
     t0 = time.perf_counter()
     case = Case(label=label, method=scene.method, settings=settings, status="ok")
     try:
-        stepper = mod.make_stepper(scene)
+        stepper = make_stepper(scene)
         summary = run(scene, stepper, out_dir / label, progress=False)
         case.paper_values = {k: summary[k] for k in ("t", "area", "perimeter", "xc", "yc", "vx", "vy")}
         case.values = accurate_values(out_dir / label / "diagnostics.csv", scene.method)

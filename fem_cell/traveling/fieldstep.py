@@ -2,7 +2,7 @@ r"""Field step of the traveling-domain map: b in the moving frame on the shape o
 
 On the domain of :func:`~fem_cell.traveling.shooting.solve_shape` this
 solves, with the FE core (:func:`fem_cell.fe.actin.ActinSolver.solve_steady`,
-Newton + MUMPS)::
+Newton + PETSc's own LU)::
 
     f div(b grad b) + k b_x - gamma b = 0  in Omega,   b = b0 on dOmega
 
@@ -44,6 +44,7 @@ from ..fe.actin import ActinSolver, NewtonInfo
 from ..errors import SolverFailure
 from ..fe.exact import circle
 from ..model import ModelParams
+from ..scene import SCHEMA
 from ..fe.meshing import CellMesh, ResampledBoundary, mesh_polygon, resample_polygon
 from .shooting import TravelingShape
 
@@ -52,7 +53,7 @@ __all__ = ["MESHERS", "arclength_boundary", "DiskMap", "FieldSolver", "FieldResu
 
 log = logging.getLogger(__name__)
 
-MESHERS = ("mapped", "gmsh")
+MESHERS = SCHEMA["traveling"]["mesher"].choices
 
 
 def fold_angle(phi: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -163,7 +164,7 @@ class FieldSolver:
     """
 
     def __init__(self, params: ModelParams, mesh_size: float, degree: int = 1, curved: bool = False,
-                 mesher: str = "mapped", rtol: float = 1e-11):
+                 mesher: str = SCHEMA["traveling"]["mesher"].default, rtol: float = 1e-11):
         if mesher not in MESHERS:
             raise ValueError(f"mesher must be one of {MESHERS}, got {mesher!r}")
         if not (mesh_size > 0 and math.isfinite(mesh_size)):

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from ..errors import SolverFailure
 from ..model import ModelParams
+from ..scene import default
 from .fieldstep import MESHERS, FieldResult, FieldSolver, fe_boundary_flux, paper_gradient
 from .fits import CosineSeries, cosine_fit, polyfit_shift
 from .shooting import TravelingShape, solve_shape
@@ -56,6 +57,9 @@ def paper_initial_g(phi: NDArray[np.float64]) -> NDArray[np.float64]:
 @dataclass(frozen=True)
 class TravelingSettings:
     """Settings of the traveling-domain iteration (defaults: the paper's section 4).
+
+    The defaults of the fields that are scene keys are those of :data:`fem_cell.scene.SCHEMA`
+    (``[traveling]``; ``degree`` and ``curved`` from ``[method.fe]``).
 
     Attributes
     ----------
@@ -90,19 +94,19 @@ class TravelingSettings:
     """
 
     mode: str = "paper"
-    n: int = 2000
-    m: int = 210
-    mesh_size: float | None = None
+    n: int = default("traveling.n")
+    m: int = default("traveling.m")
+    mesh_size: float | None = default("traveling.mesh_size")
     side_factor: float = 1.1
-    degree: int = 1
-    curved: bool = False
-    mesher: str = "mapped"
-    adjust: float = 5.5
+    degree: int = default("method.fe.degree")
+    curved: bool = default("method.fe.curved")
+    mesher: str = default("traveling.mesher")
+    adjust: float = default("traveling.adjust")
     fit_degree: int = 12
-    modes: int = 8
-    iterations: int | None = None
-    tol: float = 1e-8
-    damping: float = 1.0
+    modes: int = default("traveling.modes")
+    iterations: int | None = default("traveling.iterations")
+    tol: float = default("traveling.tol")
+    damping: float = default("traveling.damping")
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -1,0 +1,158 @@
+r"""The cell boundary of one step: its contour, the points V_n is evaluated at, and V_n there.
+
+* :func:`cell_contour` -- the zero contour of psi (one component, no hole, off the grid edge,
+  else :class:`~fem_cell.errors.SolverFailure`);
+* :func:`sample_boundary` -- points about ``h`` apart on the periodic spline of the resampled
+  contour (not only the mesh's boundary dofs: the extension interpolates linearly between
+  them, and a mesh-size spacing would put an ``O(mesh_size^2)`` floor under the motion);
+* :func:`boundary_geometry` -- normal angle ``phi`` and curvature ``kappa`` of psi at points;
+* :func:`flux_on_boundary` -- ``|grad b|`` of a :class:`~fem_cell.fe.flux.BoundaryFlux` at the
+  sample points (periodic interpolation in arc length along the spline the mesh was built on);
+* :func:`boundary_speed` -- ``V_n`` of :func:`fem_cell.model.normal_speed` at the sample
+  points, and the part of it the level set moves explicitly (:class:`BoundarySpeed`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import map_coordinates
+
+from ..errors import SolverFailure
+from ..levelset.contour import contour_set
+from ..levelset.geometry import curvature, normals
+from ..levelset.grid import Grid
+from ..model import ModelParams, normal_speed
+from .flux import BoundaryFlux
+from .meshing import ResampledBoundary
+
+__all__ = ["cell_contour", "BoundarySample", "sample_boundary", "boundary_geometry", "flux_on_boundary",
+           "BoundarySpeed", "boundary_speed"]
+
+
+def cell_contour(psi: NDArray[np.float64], grid: Grid, t: float = 0.0, step: int = 0) -> NDArray[np.float64]:
+    """The zero contour of psi as one counter-clockwise polygon ``(N, 2)``.
+
+    Raises
+    ------
+    SolverFailure
+        When there is no contour (the cell vanished), it touches the grid edge, or it has more
+        than one component or a hole (a topology change the FE mesh cannot follow); ``t`` and
+        ``step`` go into the message.
+    """
+    cs = contour_set(psi, grid)
+    if not cs.polygons:
+        raise SolverFailure(f"fe: the cell vanished (no zero contour) at t = {t:.6g}", t=t, step=step)
+    if cs.touches_edge:
+        raise SolverFailure(f"fe: the cell reached the edge of the grid at t = {t:.6g}; enlarge "
+                            "grid.extent or set grid.follow = true", t=t, step=step)
+    if cs.n_components != 1 or cs.n_holes:
+        raise SolverFailure(f"fe: the cell's boundary split into {cs.n_components} pieces with {cs.n_holes} "
+                            f"hole(s) at t = {t:.6g} (step {step}): a topology change the FE "
+                            "mesh cannot follow", t=t, step=step)
+    return cs.polygons[0]
+
+
+class BoundarySample(NamedTuple):
+    """Points on a boundary spline at uniform arc length.
+
+    Attributes
+    ----------
+    s : (K,) ndarray
+        Arc length of each point.
+    points : (K, 2) ndarray
+        The points, counter-clockwise.
+    length : float
+        Length of the spline (the perimeter ``P``).
+    """
+
+    s: NDArray[np.float64]
+    points: NDArray[np.float64]
+    length: float
+
+
+def sample_boundary(rb: ResampledBoundary, h: float) -> BoundarySample:
+    """``max(len(rb.points), ceil(P / h))`` points at uniform arc length on the spline of ``rb``."""
+    L = rb.length
+    n = max(len(rb.points), int(math.ceil(L / h)))
+    s = np.arange(n) * (L / n)
+    return BoundarySample(s, rb.spline(s), L)
+
+
+def boundary_geometry(psi: NDArray[np.float64], grid: Grid, points: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Normal angle ``phi`` and curvature ``kappa`` of psi at boundary points.
+
+    The grid normals (central differences) and curvature
+    (:func:`fem_cell.levelset.geometry.curvature`) are interpolated
+    bilinearly to the points; ``phi = atan2(n_y, n_x)`` of the interpolated
+    normal (interpolating the angle itself would break at ``+-pi``). Second
+    order for a smooth psi (tested in ``tests/test_fe_stepper.py``), and the
+    same grid formulas as the FD reference.
+    """
+    coords = np.vstack([(points[:, 0] - grid.x0) / grid.h, (points[:, 1] - grid.y0) / grid.h])
+    # Only the block of nodes around the points (plus 2 for the 3x3 stencils): the same values at the
+    # nodes the interpolation reads as on the whole grid, and the cell covers a small part of the grid.
+    lo = np.maximum(np.floor(coords.min(axis=1)).astype(int) - 2, 0)
+    hi = np.minimum(np.floor(coords.max(axis=1)).astype(int) + 4, grid.shape)
+    block = psi[lo[0]:hi[0], lo[1]:hi[1]]
+    coords -= lo[:, None]
+    nx_, ny_ = normals(block, grid.h)
+    kap = curvature(block, grid.h)
+    ax = map_coordinates(nx_, coords, order=1, mode="nearest")
+    ay = map_coordinates(ny_, coords, order=1, mode="nearest")
+    k = map_coordinates(kap, coords, order=1, mode="nearest")
+    return np.arctan2(ay, ax), k
+
+
+def flux_on_boundary(flux: BoundaryFlux, sample: BoundarySample) -> NDArray[np.float64]:
+    """``|grad b|`` at the sample points: periodic linear interpolation in arc length.
+
+    ``sample`` must lie on the spline the flux's mesh was built from (same arc-length origin).
+    """
+    return np.interp(sample.s, flux.arclength, flux.grad_b, period=sample.length)
+
+
+class BoundarySpeed(NamedTuple):
+    """``V_n`` at the boundary sample points.
+
+    Attributes
+    ----------
+    points : (K, 2) ndarray
+    phi, kappa : (K,) ndarray
+        Normal angle and curvature there (from psi).
+    perimeter : float
+    grad_b : (K,) ndarray or None
+        ``|grad b|`` (``None`` without the flux term).
+    V : (K,) ndarray
+        The full normal speed.
+    V_explicit : (K,) ndarray
+        The part the level set moves explicitly: ``V`` without the curvature term when the
+        curvature motion is semi-implicit, else ``V``.
+    """
+
+    points: NDArray[np.float64]
+    phi: NDArray[np.float64]
+    kappa: NDArray[np.float64]
+    perimeter: float
+    grad_b: NDArray[np.float64] | None
+    V: NDArray[np.float64]
+    V_explicit: NDArray[np.float64]
+
+    @property
+    def vmax(self) -> float:
+        """``max |V_explicit|`` (what the advective CFL limit sees)."""
+        return float(np.abs(self.V_explicit).max())
+
+
+def boundary_speed(sample: BoundarySample, psi: NDArray[np.float64], grid: Grid, params: ModelParams,
+                   grad_b: NDArray[np.float64] | None, implicit_curvature: bool) -> BoundarySpeed:
+    """``V_n`` at the sample points from psi's ``phi, kappa``, the spline's perimeter and ``|grad b|``."""
+    pts, P = sample.points, sample.length
+    phi, kappa = boundary_geometry(psi, grid, pts)
+    V = normal_speed(params, phi, kappa, P, grad_b)
+    V_explicit = normal_speed(params, phi, np.zeros_like(kappa), P, grad_b) if implicit_curvature else V
+    return BoundarySpeed(pts, phi, kappa, P, grad_b, V, V_explicit)

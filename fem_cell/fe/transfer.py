@@ -1,0 +1,96 @@
+r"""Transfer of b between the meshes of consecutive steps.
+
+The mesh of ``Omega^{n+1}`` is new every step; the previous time levels of b
+(``b^n``, and ``b^{n-1}`` for BDF2) live on older meshes. They are moved onto
+the new function space by evaluating them at its dof coordinates; new dofs
+outside the old mesh (where the boundary advanced) get ``b0``, the boundary
+value, which is the field's value on the old boundary.
+
+:func:`transfer` is the whole stage: old functions in, new functions out.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+from dolfinx import fem
+
+from . import dolfinx_compat as compat
+
+__all__ = ["Transferred", "TransferInfo", "transfer"]
+
+
+class Transferred(NamedTuple):
+    """The result of :func:`transfer`.
+
+    Attributes
+    ----------
+    functions : list of dolfinx.fem.Function
+        One per input level, on the new space, in the input order.
+    outside : int
+        New dofs outside the old mesh (given ``b0``).
+    """
+
+    functions: list[Any]
+    outside: int
+
+
+class TransferInfo(NamedTuple):
+    """The mass book-keeping of one transfer (what moving b to a new mesh did).
+
+    Attributes
+    ----------
+    mass_old, mass_new : float
+        ``integral of b`` on the old mesh and of the transferred b on the new one.
+    area_old, area_new : float
+        Mesh areas.
+    outside : int
+        New dofs outside the old mesh (given ``b0``).
+    """
+
+    mass_old: float
+    mass_new: float
+    area_old: float
+    area_new: float
+    outside: int
+
+    @property
+    def mass_change(self) -> float:
+        """``mass_new - mass_old``."""
+        return self.mass_new - self.mass_old
+
+    def excess(self, b0: float) -> float:
+        """Mass change not explained by the swept area at density ``b0``: ``dM - b0 dA``."""
+        return self.mass_change - b0 * (self.area_new - self.area_old)
+
+
+def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float) -> Transferred:
+    """Move functions from ``old_mesh`` onto ``new_space``; ``b0`` at new dofs outside the old mesh.
+
+    Parameters
+    ----------
+    levels : sequence of dolfinx.fem.Function
+        The old time levels (``b^n``, optionally ``b^{n-1}``), all on one space over ``old_mesh``.
+    old_mesh : dolfinx.mesh.Mesh
+        Their mesh.
+    new_space : dolfinx.fem.FunctionSpace
+        The (Lagrange) space on the new mesh.
+    b0 : float
+        The value outside the old mesh.
+
+    Returns
+    -------
+    Transferred
+    """
+    pts = new_space.tabulate_dof_coordinates()[:, :2]
+    cells = compat.locate_cells(old_mesh, compat.bb_tree(old_mesh), pts)
+    inside = cells >= 0
+    out = []
+    for u in levels:
+        vals = np.full(len(pts), b0)
+        vals[inside] = compat.eval_function(u, pts[inside], cells[inside])
+        f = fem.Function(new_space)
+        f.x.array[:] = vals
+        out.append(f)
+    return Transferred(out, int((~inside).sum()))
