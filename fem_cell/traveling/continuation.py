@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 
 from ..errors import SceneError, SolverFailure
 from ..model import ModelParams
+from ..scene import derived_Vd
 from ..shapes import self_intersections
 from .fieldstep import FieldResult, FieldSolver, fe_boundary_flux
 from .fits import CosineSeries, cosine_fit
@@ -99,8 +100,8 @@ def params_at(base: ModelParams, key: str, value: float) -> ModelParams:
     if key not in CONTINUABLE:
         raise ValueError(f"key must be one of {CONTINUABLE}, got {key!r}")
     changes: dict[str, float] = {key: float(value)}
-    if key == "beta" and math.isclose(base.Vd, 2.0 * base.beta / math.pi**2, rel_tol=1e-12):
-        changes["Vd"] = 2.0 * float(value) / math.pi**2
+    if key == "beta" and math.isclose(base.Vd, derived_Vd(base.beta), rel_tol=1e-12):
+        changes["Vd"] = derived_Vd(float(value))
     return base.with_(**changes)
 
 
