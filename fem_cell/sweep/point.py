@@ -98,15 +98,12 @@ def run_point(run_dir: Path, resume: bool = False) -> dict[str, Any]:
             vals = {"s0": res.s0, "k": res.k, "area": res.area, "perimeter": res.perimeter,
                     "iterations": len(res.history), "converged": bool(res.converged)}
         else:
-            import importlib
-
-            from ..cli import SOLVERS
+            from ..methods import load_stepper, make_stepper
             from ..timeloop import run
 
-            mod = importlib.import_module(SOLVERS[scene.method])
             ck = run_dir / "checkpoint.npz"
             resume = resume and ck.is_file()
-            stepper = mod.load_stepper(scene, ck) if resume else mod.make_stepper(scene)
+            stepper = load_stepper(scene, ck) if resume else make_stepper(scene)
             run(scene, stepper, run_dir, progress=False, resume=resume)
     except SolverFailure as exc:
         status, message = "failed", str(exc)
