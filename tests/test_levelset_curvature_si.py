@@ -186,3 +186,21 @@ def _table():
 
 if __name__ == "__main__":
     _table()
+
+
+@pytest.mark.parametrize("shape, a", [((181, 91), 3e-3), ((7, 5), 0.1), ((40, 64), 1e-4)])
+def test_helmholtz_solver_equals_the_sparse_lu(shape, a):
+    """The sine-transform + Thomas solve of (I - a L) u = f against SuperLU of the assembled matrix."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    from fem_cell.levelset.curvature_si import HelmholtzSolver, laplacian_matrix
+
+    g = Grid(0.0, 0.0, 1 / 30, *shape)
+    f = np.random.default_rng(3).standard_normal(shape)
+    A = (sp.identity(g.nx * g.ny, format="csr") - a * laplacian_matrix(g)).tocsc()
+    ref = splu(A).solve(f.ravel()).reshape(shape)
+    u = HelmholtzSolver(shape, g.h, a).solve(f)
+    # round-off: |u| ~ 1 and the divisor 1 - a (lambda_x + lambda_y) >= 1, so errors stay at eps times a few
+    assert np.abs(u - ref).max() < 1e-13
+    assert np.abs(A @ u.ravel() - f.ravel()).max() < 1e-12

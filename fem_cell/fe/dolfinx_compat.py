@@ -221,7 +221,15 @@ def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: i
         return dolfinx.mesh.create_mesh(comm, cells, x, domain)
     # 0.5.2's create_mesh first tries the bare array, and its TypeError (whose
     # message prints both arrays) cost more than the mesh; pass the adjacency list.
+    if comm.size == 1:  # a serial mesh: no dual graph, no graph partitioner, no ghosts
+        return dolfinx.mesh.create_mesh(comm, dolfinx.cpp.graph.AdjacencyList_int64(cells), x, domain,
+                                        ghost_mode=dolfinx.mesh.GhostMode.none, partitioner=_serial_partitioner)
     return dolfinx.mesh.create_mesh(comm, dolfinx.cpp.graph.AdjacencyList_int64(cells), x, domain)
+
+
+def _serial_partitioner(comm, nparts, tdim, cells, ghost_mode):
+    """Every cell to rank 0 (0.5.2's default builds the dual graph and calls the graph partitioner first)."""
+    return dolfinx.cpp.graph.AdjacencyList_int32(np.zeros(cells.num_nodes, dtype=np.int32))
 
 
 def gmsh_triangle_perm(num_nodes: int) -> NDArray[np.int64]:

@@ -36,7 +36,8 @@ from scipy.interpolate import CubicSpline
 from . import dolfinx_compat as compat
 from ..shapes import polygon_area
 
-__all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "gmsh_initialize"]
+__all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "gmsh_initialize", "gmsh_triangulate",
+           "BOUNDARY_FORMS"]
 
 log = logging.getLogger(__name__)
 
@@ -180,6 +181,11 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12, thin
 
 
 _gmsh_ready = False
+#: The gmsh options in force (set once per process, and again only when a call asks for other values).
+_gmsh_options: dict[str, float] = {}
+
+#: How the boundary is handed to gmsh (see :func:`mesh_polygon`).
+BOUNDARY_FORMS = ("discrete", "geo")
 
 
 def gmsh_initialize() -> Any:
@@ -194,10 +200,106 @@ def gmsh_initialize() -> Any:
             gmsh.initialize(readConfigFiles=False)
         _gmsh_ready = False
     if not _gmsh_ready:
+        _gmsh_options.clear()
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.Verbosity", 1)
         _gmsh_ready = True
     return gmsh
+
+
+def _gmsh_set(gmsh: Any, **options: float) -> None:
+    """Set gmsh options (``Mesh_Algorithm`` for ``Mesh.Algorithm``) that differ from those in force."""
+    for key, value in options.items():
+        name = key.replace("_", ".", 1)
+        if _gmsh_options.get(name) != value:
+            gmsh.option.setNumber(name, value)
+            _gmsh_options[name] = value
+
+
+def gmsh_triangulate(
+    pts: NDArray[np.float64],
+    size: float,
+    order: int = 1,
+    boundary: str = "discrete",
+    algorithm: int = 6,
+    smoothing: int = 1,
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64] | None]:
+    """gmsh's triangulation of a polygon whose vertices are kept as the boundary nodes.
+
+    Parameters
+    ----------
+    pts : (m, 2) array
+        Counter-clockwise boundary vertices; each polygon edge is one boundary edge of the mesh.
+    size : float
+        Target triangle size inside.
+    order : int
+        1 (3-node) or 2 (6-node triangles, mid-edge nodes on the chords).
+    boundary : {"discrete", "geo"}
+        ``"discrete"``: one discrete curve carrying the polygon as its 1D mesh (three array calls);
+        ``"geo"``: a geo point and line per vertex, each line transfinite with one segment (about
+        3m API calls).
+    algorithm, smoothing : int
+        gmsh ``Mesh.Algorithm`` and ``Mesh.Smoothing``.
+
+    Returns
+    -------
+    x : (N, 2) array
+        Node coordinates.
+    cells : (M, 3 or 6) int array
+        Triangles in gmsh's node order, indices into ``x``.
+    edge_mid : (m,) int array or None
+        For ``order=2``: the node index of the mid-point of polygon edge ``i`` (vertex ``i`` to ``i + 1``).
+    """
+    if boundary not in BOUNDARY_FORMS:
+        raise ValueError(f"boundary must be one of {BOUNDARY_FORMS}, got {boundary!r}")
+    m = len(pts)
+    gmsh = gmsh_initialize()
+    _gmsh_set(gmsh, Mesh_Algorithm=int(algorithm), Mesh_Smoothing=int(smoothing),
+              Mesh_MeshSizeExtendFromBoundary=1, Mesh_MeshSizeMax=float(size))
+    gmsh.model.add(f"cell{next(_model_ids)}")
+    try:
+        if boundary == "discrete":
+            # the polygon as the given 1D mesh of one discrete curve: gmsh meshes the plane surface it bounds
+            # and keeps the curve's nodes and edges as they are
+            ids = np.arange(1, m + 1, dtype=np.uint64)
+            gmsh.model.addDiscreteEntity(1, 1)
+            gmsh.model.mesh.addNodes(1, 1, ids, np.column_stack([pts, np.zeros(m)]).ravel())
+            gmsh.model.mesh.addElementsByType(1, 1, ids, np.column_stack([ids, np.roll(ids, -1)]).ravel())
+            surf = gmsh.model.geo.addPlaneSurface([gmsh.model.geo.addCurveLoop([1])])
+            gmsh.model.geo.synchronize()
+            lines = [1]
+        else:
+            geo = gmsh.model.geo
+            ptags = [geo.addPoint(float(x), float(y), 0.0, size) for x, y in pts]
+            lines = [geo.addLine(ptags[i], ptags[(i + 1) % m]) for i in range(m)]
+            surf = geo.addPlaneSurface([geo.addCurveLoop(lines)])
+            for lt in lines:
+                geo.mesh.setTransfiniteCurve(lt, 2)  # one segment per polygon edge
+            geo.synchronize()
+        gmsh.model.mesh.generate(2)
+        if order == 2:
+            gmsh.model.mesh.setOrder(2)
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        _, enodes = gmsh.model.mesh.getElementsByType(9 if order == 2 else 2, surf)
+        lnodes = None
+        if order == 2:  # the 3-node boundary lines: (start, end, mid) node tags
+            lnodes = np.concatenate([gmsh.model.mesh.getElementsByType(8, lt)[1] for lt in lines])
+    finally:
+        gmsh.model.remove()
+    index = np.empty(int(tags.max()) + 1, dtype=np.int64)
+    index[tags.astype(np.int64)] = np.arange(len(tags))
+    x = coords.reshape(-1, 3)[:, :2]
+    cells = index[enodes.astype(np.int64)].reshape(-1, 6 if order == 2 else 3)
+    edge_mid = None
+    if lnodes is not None:
+        ln = index[lnodes.astype(np.int64)].reshape(-1, 3)
+        # polygon vertex i is node i in both forms (the first nodes gmsh numbers); place each line by its start
+        start = np.where(np.roll(np.arange(m), -1)[ln[:, 0] % m] == ln[:, 1], ln[:, 0], ln[:, 1])
+        if not (np.all(np.sort(start) == np.arange(m)) and np.allclose(x[:m], pts, rtol=0, atol=1e-12)):
+            raise RuntimeError("gmsh renumbered the boundary vertices; cannot place the mid-edge nodes")
+        edge_mid = np.empty(m, dtype=np.int64)
+        edge_mid[start] = ln[:, 2]
+    return x, cells, edge_mid
 
 
 def mesh_polygon(
@@ -206,6 +308,7 @@ def mesh_polygon(
     order: int = 1,
     algorithm: int = 6,
     smoothing: int = 1,
+    boundary: str = "discrete",
 ) -> CellMesh:
     """Triangle mesh of the region inside a closed polygon.
 
@@ -220,13 +323,17 @@ def mesh_polygon(
         1: straight triangles; 2: six-node triangles whose boundary mid-edge
         nodes lie on the spline (curved boundary, for P2).
     algorithm : int
-        gmsh ``Mesh.Algorithm`` (6 = Frontal-Delaunay).
+        gmsh ``Mesh.Algorithm``: 6 (Frontal-Delaunay, default), 5 (Delaunay), 1 (MeshAdapt), ...
     smoothing : int
-        gmsh ``Mesh.Smoothing`` passes (default 1, gmsh's default). 0 saves
-        about a third of ``generate`` (1.5 of 4.3 ms at 500 triangles) with
-        minimum angles still above 30 degrees, but the pointwise flux of P2
-        on curved meshes then converged at rate 1.76 instead of 2 (the disk
-        at rest, h = 0.1 ... 0.0125), so the stepper keeps the pass.
+        gmsh ``Mesh.Smoothing`` passes (default 1, gmsh's; the FE stepper uses 0 for straight meshes).
+        Measured (``benchmarks/bench_meshing.py``, ``docs/performance.md``): the pass costs about as
+        much as the rest of gmsh's work and raises the smallest angle from 33 to 38 degrees
+        (Frontal-Delaunay; Delaunay: 28 to 32 at 20 % less time without it). The curved P2 flux needs
+        it: without it the pointwise flux of the disk at rest converged at rate 1.76 instead of 2
+        (h = 0.1 ... 0.0125).
+    boundary : {"discrete", "geo"}
+        How the polygon is handed to gmsh (:func:`gmsh_triangulate`); the same mesh either way,
+        ``"discrete"`` with three API calls instead of about three per vertex.
 
     Returns
     -------
@@ -239,51 +346,15 @@ def mesh_polygon(
     rb = polygon if isinstance(polygon, ResampledBoundary) else resample_polygon(polygon, size)
     pts = rb.points
     m = len(pts)
-    gmsh = gmsh_initialize()
-    name = f"cell{next(_model_ids)}"
-    gmsh.model.add(name)
-    try:
-        geo = gmsh.model.geo
-        ptags = [geo.addPoint(float(x), float(y), 0.0, size) for x, y in pts]
-        ltags = [geo.addLine(ptags[i], ptags[(i + 1) % m]) for i in range(m)]
-        loop = geo.addCurveLoop(ltags)
-        surf = geo.addPlaneSurface([loop])
-        for lt in ltags:
-            geo.mesh.setTransfiniteCurve(lt, 2)  # one segment per polygon edge
-        geo.synchronize()
-        gmsh.model.addPhysicalGroup(2, [surf], 1)
-        gmsh.option.setNumber("Mesh.Algorithm", algorithm)
-        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)
-        gmsh.option.setNumber("Mesh.Smoothing", int(smoothing))
-        gmsh.model.mesh.generate(2)
-        if order == 2:
-            gmsh.model.mesh.setOrder(2)
-        tags, coords, _ = gmsh.model.mesh.getNodes()
-        etype = 9 if order == 2 else 2
-        _, enodes = gmsh.model.mesh.getElementsByType(etype, surf)
-        # The boundary mid nodes of each line, in loop order (only the curved mesh moves them; one API call
-        # per line, about 1 ms per remesh, so not for straight meshes).
-        lnodes = []
-        if order == 2:
-            for lt in ltags:
-                _, ln = gmsh.model.mesh.getElementsByType(8, lt)
-                lnodes.append(ln)
-    finally:
-        gmsh.model.remove()
-    nn = 6 if order == 2 else 3
-    x = coords.reshape(-1, 3)[:, :2]
-    index = np.empty(int(tags.max()) + 1, dtype=np.int64)
-    index[tags.astype(np.int64)] = np.arange(len(tags))
-    cells = index[enodes.astype(np.int64)].reshape(-1, nn)
+    x, cells, edge_mid = gmsh_triangulate(pts, size, order, boundary, algorithm, smoothing)
     if order == 2:
         # Move boundary mid-edge nodes onto the spline (the curved boundary).
-        lines = np.array([index[ln.astype(np.int64)] for ln in lnodes])  # (m, 3)
         x = x.copy()
-        x[lines[:, 2]] = rb.midpoints
+        x[edge_mid] = rb.midpoints
         mid = rb.midpoints
     else:
         mid = 0.5 * (pts + np.roll(pts, -1, axis=0))
-    cells = cells[:, compat.gmsh_triangle_perm(nn)]
+    cells = cells[:, compat.gmsh_triangle_perm(cells.shape[1])]
     msh = compat.mesh_from_arrays(cells, x, degree=order)
     facets = compat.exterior_facets(msh)
     if len(facets) != m:

@@ -27,8 +27,14 @@ the edge.
 edge both ``L`` and the curvature term use linearly extrapolated ghost nodes,
 so that the explicit and implicit Laplacians cancel exactly for a planar psi.
 
-``I - dt C2 L`` is factorised once (``scipy.sparse.linalg.splu``) per
-(grid, dt, C2); a step is two pairs of triangular solves (about 2.7 ms at 180 x 90).
+``I - dt C2 L`` is solved exactly by its eigenvectors (:class:`HelmholtzSolver`): ``L`` is the sum of
+the two 1D second-difference operators, and with the linear-extrapolation ghosts (zero first and last
+rows) their eigenvectors are the two linear functions (eigenvalue 0) and the sines
+``sin(k pi i / (n - 1))`` (eigenvalue ``-4 sin^2(k pi / (2 (n - 1))) / h^2``). A solve is a type-I discrete
+sine transform along each axis, a division by ``1 - dt C2 (lambda_x + lambda_y)``, and the inverse
+transforms: ``O(N log N)``, nothing to factorise when ``dt`` or the grid changes, and the same values as a
+sparse LU of the matrix to round-off (``laplacian_matrix`` keeps the matrix for that comparison;
+``tests/test_levelset_curvature_si.py``). The explicit term is one compiled pass.
 Because forward Euler is unstable with the ENO2 upwinding of ``V_rest``,
 :meth:`SemiImplicitCurvature.step` wraps the split increment in Heun's
 predictor-corrector by default.
@@ -36,16 +42,18 @@ predictor-corrector by default.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from numpy.typing import NDArray
-from scipy.sparse.linalg import splu
+from scipy.fft import dst, idst
 
 from .advect import godunov_norm
-from .geometry import _derivatives
 from .grid import Grid
 
-__all__ = ["SemiImplicitCurvature", "laplacian_matrix", "kappa_grad_norm"]
+__all__ = ["SemiImplicitCurvature", "HelmholtzSolver", "laplacian_matrix", "kappa_grad_norm"]
 
 
 def _second_difference_1d(n: int, h: float) -> sp.csr_matrix:
@@ -65,20 +73,120 @@ def laplacian_matrix(grid: Grid) -> sp.csr_matrix:
     return (sp.kron(Dx, sp.identity(grid.ny)) + sp.kron(sp.identity(grid.nx), Dy)).tocsr()
 
 
+@njit(cache=True)
+def _kappa_grad_norm_padded(p, h, out):  # pragma: no cover - compiled
+    """``kappa |grad psi|`` from psi with one ring of ghosts, the operations of ``geometry._derivatives``."""
+    nx, ny = out.shape
+    g2 = np.empty((nx, ny))
+    total = 0.0
+    for i in range(nx):
+        for j in range(ny):
+            c = p[i + 1, j + 1]
+            px = (p[i + 2, j + 1] - p[i, j + 1]) / (2.0 * h)
+            py = (p[i + 1, j + 2] - p[i + 1, j]) / (2.0 * h)
+            pxx = (p[i + 2, j + 1] - 2.0 * c + p[i, j + 1]) / h**2
+            pyy = (p[i + 1, j + 2] - 2.0 * c + p[i + 1, j]) / h**2
+            pxy = (p[i + 2, j + 2] - p[i + 2, j] - p[i, j + 2] + p[i, j]) / (4.0 * h**2)
+            q = px * px + py * py
+            g2[i, j] = q
+            total += q
+            out[i, j] = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
+    # |grad psi| ~ 0 only where psi is flat (clamped) or at isolated medial-axis nodes: 0 there
+    tol = 1e-12 * max(total / (nx * ny), 1e-300)
+    for i in range(nx):
+        for j in range(ny):
+            out[i, j] = out[i, j] / g2[i, j] if g2[i, j] > tol else 0.0
+
+
 def kappa_grad_norm(psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
-    """``kappa |grad psi|`` by central differences (0 where ``grad psi = 0``)."""
-    px, py, pxx, pyy, pxy = _derivatives(psi, h, second=True)
-    g2 = px * px + py * py
-    num = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
-    ok = g2 > 1e-12 * max(float(np.mean(g2)), 1e-300)
-    return np.where(ok, num / np.where(ok, g2, 1.0), 0.0)
+    """``kappa |grad psi|`` by central differences (0 where ``grad psi = 0``), linear ghosts at the edge."""
+    from .geometry import _pad_linear
+
+    psi = np.asarray(psi, dtype=float)
+    out = np.empty(psi.shape)
+    _kappa_grad_norm_padded(_pad_linear(psi), float(h), out)
+    return out
+
+
+def _axis_modes(n: int, h: float) -> NDArray[np.float64]:
+    """Eigenvalues of the 1D second difference with zero end rows: 0, 0 (linear functions), then the sines."""
+    k = np.arange(1, n - 1)
+    return np.concatenate([[0.0, 0.0], -4.0 / h**2 * np.sin(k * math.pi / (2.0 * (n - 1))) ** 2])
+
+
+def _to_modes(f: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Coefficients along the last axis: [value at 0, slope per node, DST-I of the rest on the interior]."""
+    n = f.shape[-1]
+    c0 = f[:, :1]
+    c1 = (f[:, -1:] - c0) / (n - 1)
+    out = np.empty_like(f)
+    out[:, :1], out[:, 1:2] = c0, c1
+    out[:, 2:] = dst(f[:, 1:-1] - (c0 + np.arange(1, n - 1) * c1), type=1, axis=-1, overwrite_x=True)
+    return out
+
+
+def _from_modes(c: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Inverse of :func:`_to_modes`."""
+    n = c.shape[-1]
+    out = c[:, :1] + np.arange(n) * c[:, 1:2]
+    out[:, 1:-1] += idst(c[:, 2:], type=1, axis=-1)
+    return out
+
+
+@njit(cache=True)
+def _tridiagonal_x(c, r, shift):  # pragma: no cover - compiled
+    """In place, for each column l: ``(1 + shift_l) u_i - r (u_{i-1} - 2 u_i + u_{i+1}) = c_i`` on the
+    interior rows, ``(1 + shift_l) u_i = c_i`` on the first and last (the zero rows of the 1D operator).
+    Thomas' algorithm; the rows are diagonally dominant (``shift >= 0``)."""
+    nx, ny = c.shape
+    cp = np.empty(nx)
+    for l in range(ny):
+        d0 = 1.0 + shift[l]
+        b = d0 + 2.0 * r
+        c[0, l] /= d0
+        c[nx - 1, l] /= d0
+        c[1, l] += r * c[0, l]
+        c[nx - 2, l] += r * c[nx - 1, l]
+        cp[1] = -r / b
+        c[1, l] /= b
+        for i in range(2, nx - 1):
+            den = b + r * cp[i - 1]
+            cp[i] = -r / den
+            c[i, l] = (c[i, l] + r * c[i - 1, l]) / den
+        for i in range(nx - 3, 0, -1):
+            c[i, l] -= cp[i] * c[i + 1, l]
+
+
+class HelmholtzSolver:
+    """Exact solver of ``(I - a L) u = f`` on an ``(nx, ny)`` node grid, ``L`` :func:`laplacian_matrix`.
+
+    Along y, ``f`` is expanded in the eigenvectors of the 1D operator (module docstring): the linear
+    interpolant of the two end values, then a type-I sine transform of the rest. Each y-mode ``l`` then
+    satisfies a tridiagonal system along x, ``(1 - a lambda_l) u - a D_xx u = f_l``, solved by Thomas'
+    algorithm (diagonally dominant: ``-lambda_l >= 0``), and the inverse transform gives ``u``. The same
+    values as a sparse LU of ``I - a L`` to round-off, with nothing to factorise.
+    """
+
+    def __init__(self, shape: tuple[int, int], h: float, a: float):
+        nx, ny = shape
+        if nx < 3 or ny < 3:
+            raise ValueError(f"HelmholtzSolver needs at least 3 nodes per axis, got {shape}")
+        self.shape = (int(nx), int(ny))
+        self._r = float(a) / h**2
+        self._shift = np.ascontiguousarray(-float(a) * _axis_modes(ny, h))
+
+    def solve(self, f: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``u`` with ``(I - a L) u = f``."""
+        c = _to_modes(np.asarray(f, dtype=float))
+        _tridiagonal_x(c, self._r, self._shift)
+        return _from_modes(c)
 
 
 class SemiImplicitCurvature:
     """Semi-implicit stepper for ``psi_t + (V_rest - C2 kappa) |grad psi| = 0``.
 
-    Build once per ``(grid, dt, C2)``; then :meth:`step` costs two sparse
-    triangular solves plus the explicit terms.
+    Cheap to build (no factorisation); :meth:`step` costs two sine-transform
+    solves plus the explicit terms.
 
     Parameters
     ----------
@@ -112,10 +220,7 @@ class SemiImplicitCurvature:
         if scheme not in ("heun", "corrected"):
             raise ValueError(f"scheme must be 'heun' or 'corrected', got {scheme!r}")
         self.scheme = scheme
-        self.L = laplacian_matrix(grid)
-        n = grid.nx * grid.ny
-        # minimum-degree ordering on A^T + A: half the fill of the default COLAMD here (2 ms vs 3.3 ms per solve)
-        self._lu = splu((sp.identity(n, format="csr") - (self.dt * self.C2) * self.L).tocsc(), permc_spec="MMD_AT_PLUS_A")
+        self._solver = HelmholtzSolver(grid.shape, grid.h, self.dt * self.C2)
 
     def explicit_rhs(self, psi: NDArray[np.float64], V_rest=None) -> NDArray[np.float64]:
         """``C2 kappa |grad psi| - V_rest |grad psi|`` (central / Godunov ENO2), the explicit part."""
@@ -128,7 +233,7 @@ class SemiImplicitCurvature:
 
     def _increment(self, psi, V_rest):
         """``(I - dt C2 L)^{-1} dt E(psi)``: one preconditioned explicit increment."""
-        return self._lu.solve(self.dt * self.explicit_rhs(psi, V_rest).ravel()).reshape(self.grid.shape)
+        return self._solver.solve(self.dt * self.explicit_rhs(psi, V_rest))
 
     def step(self, psi: NDArray[np.float64], V_rest=None) -> NDArray[np.float64]:
         """``psi^{n+1}`` from ``psi^n`` and the rest of the normal speed ``V_rest`` (nodes or scalar; ``None`` = 0).
@@ -153,9 +258,9 @@ class SemiImplicitCurvature:
             return psi + self._increment(psi, V_rest)
         if self.scheme == "corrected":
             e0 = self.explicit_rhs(psi, V_rest)
-            star = psi + self._lu.solve(self.dt * e0.ravel()).reshape(g.shape)
+            star = psi + self._solver.solve(self.dt * e0)
             heun = psi + (0.5 * self.dt) * (e0 + self.explicit_rhs(star, V_rest))
-            return star + self._lu.solve((heun - star).ravel()).reshape(g.shape)
+            return star + self._solver.solve(heun - star)
         d1 = self._increment(psi, V_rest)
         d2 = self._increment(psi + d1, V_rest)
         return psi + 0.5 * (d1 + d2)

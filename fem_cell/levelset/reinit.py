@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 from .advect import _M, _godunov
 from .grid import Grid, spacing
 
-__all__ = ["reinitialize", "interface_displacement"]
+__all__ = ["reinitialize", "interface_displacement", "restore_area"]
 
 _log = logging.getLogger(__name__)
 
@@ -182,25 +182,28 @@ def reinitialize(
     else:
         raise ValueError(f"subcell must be True, 'second-order', 'rs' or False, got {subcell!r}")
     if preserve_area:
-        out = _restore_area(psi, out, h)
+        out, _ = restore_area(psi, out, h)
     return out
 
 
-def _restore_area(psi_in: NDArray[np.float64], psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
-    """psi + c with the sub-cell area of psi_in (two Newton steps on c, dA/dc = -perimeter)."""
+def restore_area(psi_in: NDArray[np.float64], psi: NDArray[np.float64], h: float
+                 ) -> tuple[NDArray[np.float64], float]:
+    """``psi + c`` with the sub-cell area of ``psi_in`` (two Newton steps on c, dA/dc = -perimeter), and c."""
     from .geometry import area_subcell, perimeter_delta
 
     target = area_subcell(psi_in, h)
+    total = 0.0
     if target <= 0.0 or not np.any(psi_in > 0.0):
-        return psi
+        return psi, total
     for _ in range(2):
         per = perimeter_delta(psi, h)
         if per <= 0.0:
             break
         shift = (area_subcell(psi, h) - target) / per
         psi = psi + shift
+        total += shift
         _log.debug("reinitialize: area-preserving shift %.3e (%.2e h)", shift, shift / h)
-    return psi
+    return psi, total
 
 
 def interface_displacement(psi_before: NDArray[np.float64], psi_after: NDArray[np.float64], grid: Grid) -> float:

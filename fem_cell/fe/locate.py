@@ -1,0 +1,165 @@
+"""Point location and evaluation of Lagrange functions on a straight-sided triangle mesh, built once per mesh.
+
+Moving b from the previous mesh to the new one (every step) means evaluating the old P1/P2 function at
+the new dofs. DOLFINx's route builds a bounding-box tree of the old mesh, collides the points with it,
+tests the candidate cells (GJK) and evaluates through the element's basis, all from scratch for every
+transfer. The meshes of consecutive steps overlap almost everywhere, and all that is needed per point is
+its triangle and its barycentric coordinates, so :class:`CellLocator` keeps
+
+* a uniform grid of square bins (side about the mean triangle size) listing the triangles whose
+  bounding box meets each bin, and each triangle's inverse affine map, built once per mesh in one
+  compiled pass;
+
+and a query is one bin look-up and a few barycentric tests per point (compiled). Values follow from the
+barycentric coordinates: P1 ``sum lambda_k u_k``; P2 ``lambda_k (2 lambda_k - 1)`` at the vertices and
+``4 lambda_a lambda_b`` at the edge midpoints, in DOLFINx's local order (edge dof 3 + k opposite vertex k).
+Curved (order-2 geometry) meshes are not affine per cell: use DOLFINx's point evaluation there.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = ["CellLocator"]
+
+#: A point counts as inside a triangle when its barycentric coordinates are >= -EPS (points on shared
+#: edges and the boundary, up to round-off).
+EPS = 1e-10
+
+
+@njit(cache=True)
+def _affine(tri):  # pragma: no cover - compiled
+    """Per triangle: vertex 0 and the inverse of [v1 - v0, v2 - v0] (rows: lambda_1, lambda_2)."""
+    m = tri.shape[0]
+    out = np.empty((m, 6))
+    for c in range(m):
+        x0, y0 = tri[c, 0, 0], tri[c, 0, 1]
+        a, b = tri[c, 1, 0] - x0, tri[c, 2, 0] - x0
+        cc, d = tri[c, 1, 1] - y0, tri[c, 2, 1] - y0
+        det = a * d - b * cc
+        out[c, 0], out[c, 1] = x0, y0
+        out[c, 2], out[c, 3] = d / det, -b / det
+        out[c, 4], out[c, 5] = -cc / det, a / det
+    return out
+
+
+@njit(cache=True)
+def _bins(tri, x0, y0, inv, nbx, nby):  # pragma: no cover - compiled
+    """CSR lists of the triangles whose bounding box meets each bin."""
+    m = tri.shape[0]
+    lo = np.empty((m, 2), dtype=np.int64)
+    hi = np.empty((m, 2), dtype=np.int64)
+    count = np.zeros(nbx * nby + 1, dtype=np.int64)
+    for c in range(m):
+        bx0 = min(tri[c, 0, 0], tri[c, 1, 0], tri[c, 2, 0])
+        bx1 = max(tri[c, 0, 0], tri[c, 1, 0], tri[c, 2, 0])
+        by0 = min(tri[c, 0, 1], tri[c, 1, 1], tri[c, 2, 1])
+        by1 = max(tri[c, 0, 1], tri[c, 1, 1], tri[c, 2, 1])
+        lo[c, 0] = max(int((bx0 - x0) * inv), 0)
+        hi[c, 0] = min(int((bx1 - x0) * inv), nbx - 1)
+        lo[c, 1] = max(int((by0 - y0) * inv), 0)
+        hi[c, 1] = min(int((by1 - y0) * inv), nby - 1)
+        for i in range(lo[c, 0], hi[c, 0] + 1):
+            for j in range(lo[c, 1], hi[c, 1] + 1):
+                count[i * nby + j + 1] += 1
+    for k in range(nbx * nby):
+        count[k + 1] += count[k]
+    items = np.empty(count[-1], dtype=np.int64)
+    fill = count[:-1].copy()
+    for c in range(m):
+        for i in range(lo[c, 0], hi[c, 0] + 1):
+            for j in range(lo[c, 1], hi[c, 1] + 1):
+                k = i * nby + j
+                items[fill[k]] = c
+                fill[k] += 1
+    return count, items
+
+
+@njit(cache=True)
+def _locate(pts, aff, x0, y0, inv, nbx, nby, start, items, eps):  # pragma: no cover - compiled
+    """Cell (or -1) and barycentric coordinates of each point; of several candidates, the most inside."""
+    n = pts.shape[0]
+    cells = np.full(n, -1, dtype=np.int32)
+    lam = np.zeros((n, 3))
+    for p in range(n):
+        px, py = pts[p, 0], pts[p, 1]
+        fi, fj = (px - x0) * inv, (py - y0) * inv
+        if fi < 0.0 or fj < 0.0 or fi >= nbx or fj >= nby:
+            continue
+        k = int(fi) * nby + int(fj)
+        best = -math.inf
+        for q in range(start[k], start[k + 1]):
+            c = items[q]
+            dx, dy = px - aff[c, 0], py - aff[c, 1]
+            l1 = aff[c, 2] * dx + aff[c, 3] * dy
+            l2 = aff[c, 4] * dx + aff[c, 5] * dy
+            l0 = 1.0 - l1 - l2
+            worst = min(l0, l1, l2)
+            if worst >= -eps and worst > best:
+                best = worst
+                cells[p] = c
+                lam[p, 0], lam[p, 1], lam[p, 2] = l0, l1, l2
+    return cells, lam
+
+
+@njit(cache=True)
+def _evaluate(u, dofs, cells, lam, degree):  # pragma: no cover - compiled
+    n = cells.shape[0]
+    out = np.empty(n)
+    for p in range(n):
+        c = cells[p]
+        l0, l1, l2 = lam[p, 0], lam[p, 1], lam[p, 2]
+        if degree == 1:
+            out[p] = l0 * u[dofs[c, 0]] + l1 * u[dofs[c, 1]] + l2 * u[dofs[c, 2]]
+        else:
+            out[p] = (l0 * (2.0 * l0 - 1.0) * u[dofs[c, 0]] + l1 * (2.0 * l1 - 1.0) * u[dofs[c, 1]]
+                      + l2 * (2.0 * l2 - 1.0) * u[dofs[c, 2]] + 4.0 * l1 * l2 * u[dofs[c, 3]]
+                      + 4.0 * l0 * l2 * u[dofs[c, 4]] + 4.0 * l0 * l1 * u[dofs[c, 5]])
+    return out
+
+
+class CellLocator:
+    """Triangles and barycentric coordinates of points in a straight-sided P1 or P2 space's mesh.
+
+    Parameters
+    ----------
+    V : dolfinx.fem.FunctionSpace
+        Scalar Lagrange space of degree 1 or 2 on a mesh with straight (affine) triangles; the
+        triangles are taken from the vertex dofs (local dofs 0, 1, 2), so the locator and the
+        evaluation use one numbering.
+    """
+
+    def __init__(self, V: Any):
+        degree = V.ufl_element().degree()
+        if degree not in (1, 2):
+            raise ValueError(f"CellLocator: Lagrange degree 1 or 2 expected, got {degree}")
+        if V.mesh.geometry.cmap.degree != 1:
+            raise ValueError("CellLocator: the mesh has curved (order-2) cells; use DOLFINx's point evaluation")
+        self.degree = degree
+        nd = 3 if degree == 1 else 6
+        self.dofs = np.ascontiguousarray(V.dofmap.list.array.reshape(-1, nd), dtype=np.int64)
+        X = V.tabulate_dof_coordinates()[:, :2]
+        tri = np.ascontiguousarray(X[self.dofs[:, :3]])
+        self.aff = _affine(tri)
+        lo, hi = tri.reshape(-1, 2).min(axis=0), tri.reshape(-1, 2).max(axis=0)
+        # bins about the size of a triangle: a handful of candidates per point
+        side = math.sqrt(max(float(np.prod(hi - lo)), 1e-300) / len(tri)) * 1.5
+        self.x0, self.y0, self.inv = float(lo[0]), float(lo[1]), 1.0 / side
+        self.nbx = int((hi[0] - lo[0]) * self.inv) + 1
+        self.nby = int((hi[1] - lo[1]) * self.inv) + 1
+        self.start, self.items = _bins(tri, self.x0, self.y0, self.inv, self.nbx, self.nby)
+
+    def locate(self, points: NDArray[np.float64]) -> tuple[NDArray[np.int32], NDArray[np.float64]]:
+        """For each point its cell (``-1`` outside the mesh) and barycentric coordinates ``(N, 3)``."""
+        pts = np.ascontiguousarray(np.asarray(points, dtype=float)[:, :2])
+        return _locate(pts, self.aff, self.x0, self.y0, self.inv, self.nbx, self.nby, self.start, self.items, EPS)
+
+    def evaluate(self, u: NDArray[np.float64], cells: NDArray[np.int32], lam: NDArray[np.float64]
+                 ) -> NDArray[np.float64]:
+        """Values of the function with dof values ``u`` at located points (all ``cells >= 0``)."""
+        return _evaluate(np.ascontiguousarray(u, dtype=float), self.dofs, cells, lam, self.degree)

@@ -1,0 +1,173 @@
+r"""The narrow band: the level-set work on the block of grid nodes around the contour.
+
+The FE stepper keeps psi a signed distance within ``width`` cells of the contour and clamps it to
+``+-width h`` beyond (after every reinitialisation). Where psi is clamped it is flat, and a flat region
+does not move: the Godunov ``|grad psi|`` of a node whose four neighbours equal it is exactly 0, and so
+is its curvature term. The work of a step is therefore done on the block of nodes
+:meth:`NarrowBand.block`: the bounding box of the band ``|psi| < width h``, widened by ``margin`` cells
+for the stencils (ENO2 + Heun reads 4 cells, the reinitialisation's 42 iterations reach further only
+through flat, equal values), rebuilt from psi at every step so that it follows the cell:
+
+* **extension** of the boundary speed to the band nodes widened by 3 cells (the nodes the two Heun
+  stages can move), 0 elsewhere (:meth:`NarrowBand.extend`);
+* **transport** (Godunov ENO2 + Heun) on the block;
+* **curvature motion** (:class:`~fem_cell.levelset.curvature_si.SemiImplicitCurvature`) on the block
+  widened by :func:`si_margin` cells: the implicit solve is global, its Green's function decays by a
+  factor ``r(dt C2 / h^2)`` per cell, and cutting it ``m`` cells beyond the band changes the band by
+  about ``r^(2m)`` relative; the margin makes that ``1e-13``;
+* **reinitialisation** on the block, then the clamp (:meth:`NarrowBand.reinit`).
+
+Inside the band the values equal those of the same operations on the whole grid: bitwise for the
+transport, to round-off for the extension (ties between equidistant boundary vertices), the
+reinitialisation (its area sums run over fewer zeros) and the curvature motion
+(``tests/test_levelset_band.py``). Outside the band psi stays clamped; the whole-grid computation
+would move it there by the tails of the implicit solve (below the margin's ``r^m``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import binary_dilation
+
+from .advect import advect_normal
+from .curvature_si import SemiImplicitCurvature
+from .extension import closest_point_values
+from .grid import Grid
+from .reinit import reinitialize
+
+__all__ = ["Block", "NarrowBand", "si_margin"]
+
+
+@dataclass(frozen=True)
+class Block:
+    """The node rows ``i0 <= i < i1`` and columns ``j0 <= j < j1`` of a grid."""
+
+    i0: int
+    i1: int
+    j0: int
+    j1: int
+
+    @property
+    def slices(self) -> tuple[slice, slice]:
+        """Index of the block in a grid array."""
+        return (slice(self.i0, self.i1), slice(self.j0, self.j1))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(i1 - i0, j1 - j0)``."""
+        return (self.i1 - self.i0, self.j1 - self.j0)
+
+    def grid(self, parent: Grid) -> Grid:
+        """The block as a grid of its own (same spacing, shifted origin)."""
+        return Grid(parent.x0 + self.i0 * parent.h, parent.y0 + self.j0 * parent.h, parent.h, *self.shape)
+
+    def widened(self, cells: int, shape: tuple[int, int]) -> "Block":
+        """The block grown by ``cells`` on every side, cut to a grid of ``shape``."""
+        return Block(max(self.i0 - cells, 0), min(self.i1 + cells, shape[0]),
+                     max(self.j0 - cells, 0), min(self.j1 + cells, shape[1]))
+
+    def inner(self, outer: "Block") -> tuple[slice, slice]:
+        """Index of this block inside the array of ``outer`` (which contains it)."""
+        return (slice(self.i0 - outer.i0, self.i1 - outer.i0), slice(self.j0 - outer.j0, self.j1 - outer.j0))
+
+
+def si_margin(a: float, tol: float = 1e-13) -> int:
+    """Cells beyond the band after which the semi-implicit solve may be cut (relative change ``tol``).
+
+    ``a = dt C2 / h^2``. Away from the band the right-hand side vanishes and the solution of
+    ``(1 + 2a) u_i - a (u_{i-1} + u_{i+1}) = 0`` decays as ``r^i``, ``r = (1 + 2a - sqrt(1 + 4a)) / (2a)``;
+    cutting it ``m`` cells out perturbs the band by about ``r^(2m)``.
+    """
+    if a <= 0.0:
+        return 0
+    r = (1.0 + 2.0 * a - math.sqrt(1.0 + 4.0 * a)) / (2.0 * a)
+    return int(math.ceil(math.log(tol) / (2.0 * math.log(r))))
+
+
+class NarrowBand:
+    """Level-set transport, curvature motion and reinitialisation in the band ``|psi| < width h``.
+
+    Parameters
+    ----------
+    grid : Grid
+    width : float
+        Half-width of the band in cells; psi is clamped to ``+-width h`` outside it.
+    margin : int
+        Cells added around the band's bounding box for the stencils (10: measured bitwise equality of
+        the transport and the reinitialisation from 8 on).
+    """
+
+    def __init__(self, grid: Grid, width: float = 20.0, margin: int = 10):
+        if not width > 0:
+            raise ValueError(f"width must be positive (cells), got {width!r}")
+        self.grid = grid
+        self.width = float(width)
+        self.margin = int(margin)
+        self.limit = self.width * grid.h
+
+    def clamp(self, psi: NDArray[np.float64]) -> NDArray[np.float64]:
+        """psi limited to ``+-width h`` (in place)."""
+        return np.clip(psi, -self.limit, self.limit, out=psi)
+
+    def block(self, psi: NDArray[np.float64]) -> Block:
+        """Bounding box of the band ``|psi| < width h``, widened by ``margin`` cells."""
+        inband = np.abs(psi) < self.limit
+        rows = np.flatnonzero(inband.any(axis=1))
+        cols = np.flatnonzero(inband.any(axis=0))
+        if not len(rows):
+            raise ValueError("NarrowBand.block: psi has no node in the band (no interface)")
+        return Block(int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1).widened(
+            self.margin, self.grid.shape)
+
+    def extend(self, psi: NDArray[np.float64], blk: Block, points, values) -> NDArray[np.float64]:
+        """Boundary values by the closest-point rule on the block's band nodes (widened by 3), 0 elsewhere."""
+        sub = psi[blk.slices]
+        mask = binary_dilation(np.abs(sub) < self.limit, iterations=3)
+        out = np.zeros(sub.shape)
+        g = blk.grid(self.grid)
+        ii, jj = np.nonzero(mask)
+        q = np.column_stack([g.x0 + ii * g.h, g.y0 + jj * g.h])
+        if len(q):
+            out[ii, jj] = closest_point_values(q, points, values)
+        return out
+
+    def move(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], dt: float, C2: float = 0.0
+             ) -> NDArray[np.float64]:
+        """psi after one step of ``psi_t + V |grad psi| = 0`` (``V`` on the block, from :meth:`extend`), then
+        the curvature motion ``psi_t = C2 kappa |grad psi|`` (semi-implicit) when ``C2 > 0`` (Lie splitting).
+
+        Returns a new array; outside ``blk`` it is ``psi`` (clamped).
+        """
+        moved = advect_normal(psi[blk.slices], V, self.grid.h, dt)
+        if C2 > 0.0:
+            outer = blk.widened(si_margin(dt * C2 / self.grid.h**2), self.grid.shape)
+            work = psi[outer.slices].copy()
+            work[blk.inner(outer)] = moved
+            si = SemiImplicitCurvature(outer.grid(self.grid), dt, C2)
+            moved = si.step(work, None)[blk.inner(outer)]
+        out = psi.copy()
+        out[blk.slices] = moved
+        return out
+
+    def advance(self, psi: NDArray[np.float64], points, values, dt: float, C2: float = 0.0
+                ) -> tuple[NDArray[np.float64], Block]:
+        """:meth:`block`, :meth:`extend` of the boundary values, :meth:`move`: one step; returns psi and the block."""
+        blk = self.block(psi)
+        return self.move(psi, blk, self.extend(psi, blk, points, values), dt, C2), blk
+
+    def reinit(self, psi: NDArray[np.float64], **kwargs) -> NDArray[np.float64]:
+        """:func:`~fem_cell.levelset.reinit.reinitialize` with ``band = width`` on the block, then the clamp.
+
+        The clamped nodes are in the reinitialisation's band (``|psi0| <= width h``) and grow there
+        (a flat region's ``|grad psi|`` is 0), so on the whole grid they come back to the clamp after
+        the area-preserving constant is added; those outside the block are left at the clamp. ``kwargs``
+        go to ``reinitialize``.
+        """
+        blk = self.block(psi)
+        out = psi.copy()
+        out[blk.slices] = self.clamp(reinitialize(psi[blk.slices], self.grid.h, band=self.width, **kwargs))
+        return out
