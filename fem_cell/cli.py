@@ -18,7 +18,6 @@ anything else.
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import sys
 from pathlib import Path
@@ -26,17 +25,14 @@ from typing import Callable, Sequence
 
 from . import __version__
 from .errors import FemCellError, SceneError
+from .methods import METHODS, solver_module
 
-__all__ = ["main", "build_parser", "SOLVERS"]
+__all__ = ["main", "build_parser"]
 
 log = logging.getLogger("fem_cell")
 
-#: Method name -> module providing ``make_stepper(scene)`` (and ``load_stepper(scene, path)`` to resume).
-SOLVERS = {"fd": "fem_cell.fd", "fe": "fem_cell.fe"}
-
 #: Commands that are one serial process each (refused under ``mpirun -n N``, N > 1: never N copies in one folder).
 SERIAL_COMMANDS = ("run", "traveling", "study")
-
 
 def _scene(args: argparse.Namespace, extra: list[str] | None = None):
     from .scene import load_scene, validate_for
@@ -49,17 +45,6 @@ def _scene(args: argparse.Namespace, extra: list[str] | None = None):
             scene = scene.with_changes(**{"method.name": args.method})
         validate_for(scene, command, study=getattr(args, "name", None))
     return scene
-
-
-def _solver_module(method: str):
-    """The solver module (``make_stepper(scene)``, ``load_stepper(scene, checkpoint)``) of a method."""
-    try:
-        return importlib.import_module(SOLVERS[method])
-    except ModuleNotFoundError as exc:
-        if (exc.name or "").split(".")[0] != "dolfinx":
-            raise
-        raise SceneError(f"method.name = {method!r} needs DOLFINx, which is not installed (Debian: apt install "
-                         "python3-dolfinx, or bash .ci/setup.sh); allowed without it: 'fd'") from None
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -86,7 +71,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     ck = None
     if args.resume:
         ck, data = find_checkpoint(out)
-    mod = _solver_module(scene.method)
+    mod = solver_module(scene.method)
     if args.resume:
         if not hasattr(mod, "load_stepper"):
             raise SceneError(f"--resume: the {scene.method} solver cannot resume from a checkpoint")
@@ -232,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scene (time-dependent moving boundary problem)", formatter_class=fmt)
     _add_scene_args(r)
-    r.add_argument("--method", choices=sorted(SOLVERS), help="override method.name")
+    r.add_argument("--method", choices=sorted(METHODS), help="override method.name")
     r.add_argument("--out", help="output folder (default: the scene's output.dir)")
     r.add_argument("--resume", metavar="DIR", help="continue a stopped run from DIR/checkpoint.npz")
     r.set_defaults(func=cmd_run)

@@ -101,16 +101,16 @@ def test_full_pipeline_balances(short_run):
 def test_stage_times_cover_the_pipeline(short_run):
     st, _ = short_run
     times = st.stage_times()
-    for k in ("contour", "mesh", "transfer", "newton", "flux", "extension", "eno", "reinit", "output"):
+    for k in ("contour", "mesh", "transfer", "newton", "flux", "boundary", "extension", "eno", "reinit", "output"):
         assert k in times
-    for k in ("mesh", "transfer", "newton", "flux", "extension", "eno"):
+    for k in ("mesh", "transfer", "newton", "flux", "boundary", "extension", "eno"):
         assert times[k] > 0
 
 
 def test_step_is_halved_when_the_cfl_asks():
     st = make_stepper(_scene())
     taken = st.advance(1.0)
-    vmax = st._last["maxV"]
+    vmax = st.record.maxV
     assert taken < 0.01 and taken == pytest.approx(1.0 / 2 ** round(math.log2(1.0 / taken)))
     assert st.t == taken and st.steps == 1
     assert vmax > 0
@@ -151,7 +151,7 @@ def test_fields_and_state_round_trip(short_run, tmp_path):
     ck = tmp_path / "state.npz"
     st.save_state(ck)
     st2 = load_stepper(st.scene, ck)
-    assert st2.t == st.t and st2.steps == st.steps and st2._dt_cap == st._dt_cap
+    assert st2.t == st.t and st2.steps == st.steps and st2.control.cap == st.control.cap
     assert np.array_equal(st2.psi, st.psi)
     # b dof by dof, matched by coordinates (the same saved contour gives the same mesh)
     from scipy.spatial import cKDTree
