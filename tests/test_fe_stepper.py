@@ -84,7 +84,7 @@ def test_full_pipeline_balances(short_run):
     assert last["newton_its"] <= 4
     # a mesher that meets its size target: cells ~ area / (sqrt(3)/4 size^2) (equilateral), a little more for the
     # boundary (measured ratio ~1.1 with gmsh 4.11); not a window on one gmsh version's count
-    ratio = last["cells"] * (math.sqrt(3) / 4 * st.mesh_size**2) / st.solver.area
+    ratio = last["cells"] * (math.sqrt(3) / 4 * st.opts.mesh_size**2) / st.solver.area
     assert 0.8 < ratio < 1.6, (last["cells"], ratio)
     # Backward Euler on a fixed mesh keeps the mass identity exactly (consistent flux), so the
     # residual of dM/dt is the transfer's excess mass over the step: mass_balance * dt = transfer_excess.
