@@ -1,8 +1,8 @@
 """ParaView output of b read back by another reader, and the pictures of `fem-cell view`.
 
 * b on its changing mesh (DOLFINx's VTKFile, listed by fe_b.pvd) read back with pyvista: every dof of
-  the solver's Function found at its coordinate (KD-tree), with its value, at every output; P1 and P2
-  on curved cells.
+  the solver's Function found at its coordinate (KD-tree), with its value, at every output; P1, P2 on
+  curved cells and P2 on straight cells.
 * `fem-cell run ... output.view=true` and `fem-cell view DIR`: a PNG and a GIF with one frame per b output.
 """
 
@@ -29,7 +29,7 @@ def _scene(degree: int, curved: bool):
         "output": {"fields": True, "plots": False}})
 
 
-@pytest.mark.parametrize("degree,curved", [(1, False), (2, True)], ids=["P1", "P2-curved"])
+@pytest.mark.parametrize("degree,curved", [(1, False), (2, True), (2, False)], ids=["P1", "P2-curved", "P2"])
 def test_fe_b_series_matches_the_solver_by_coordinate(tmp_path, degree, curved):
     from fem_cell.fe import make_stepper
 
