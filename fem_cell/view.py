@@ -194,7 +194,6 @@ class _Scene:
         gw, gh = x1 - x0, max(y1 - y0, 1e-12)
         grid_h = int(round(GRID_WIDTH * gh / gw))
         self.size = (left + GRID_WIDTH + right, bottom + grid_h + top)
-        self.bounds = (x0, x1, y0, y1, 0.0, 0.0)
         scale = gw / GRID_WIDTH  # world units per pixel
         W, H = self.size
         focal = (0.5 * (x0 + x1) + (0.5 * W - left - 0.5 * GRID_WIDTH) * scale,
@@ -307,6 +306,7 @@ def render_run(run_dir: str | Path, png: bool = True, gif: bool = True, fps: flo
     run_dir = Path(run_dir)
     frames, boundaries = load_frames(run_dir)
     # Without a display VTK tries X first and warns before it renders off-screen (EGL) as asked.
+    verbosity = vtkLogger.GetCurrentVerbosityCutoff()
     vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
     scene = _Scene(pv, frames, boundaries, _title(run_dir))
     out: dict[str, Path] = {}
@@ -323,5 +323,6 @@ def render_run(run_dir: str | Path, png: bool = True, gif: bool = True, fps: flo
             scene.p.screenshot(str(out["png"]))
     finally:
         scene.close()
+        vtkLogger.SetStderrVerbosity(verbosity)
     log.info("view: %s", ", ".join(str(p) for p in out.values()))
     return out
