@@ -100,8 +100,39 @@ def test_options_are_validated_by_the_scene():
         circle_scene(20, ghost="quadratic")
     with pytest.raises(SceneError, match="method.fd.theta_min"):
         circle_scene(20, theta_min=1.5)
-    with pytest.raises(SceneError, match="grid.follow"):
-        make_stepper(circle_scene(20).with_changes(**{"grid.follow": True}))
+
+
+def test_following_window_matches_the_fixed_grid():
+    """The circle to T = 0.1 (it moves 0.28, four cells) at h = 1/15 in a 2.4 x 2.4 window that follows it,
+    against the fixed 3.6 x 2.4 grid that holds the whole path.
+
+    Tolerance: a hundredth of the FD's own error at this h, measured against h = 1/30 on the fixed grid
+    (area 2.3e-3, xc 4.1e-4, yc 6.2e-4, contour perimeter 6.3e-3); the window changed them by 2.1e-6,
+    1.2e-6, 4.5e-7, 4.7e-6.
+    """
+    from fem_cell.levelset.geometry import area_subcell, centroid_area, perimeter_contour
+
+    def run(extent, follow):
+        sc = scene_from_dict({"shape": {"kind": "circle", "center": [0.0, 0.0], "n_points": 4000},
+                              "grid": {"extent": extent, "h": 1.0 / 15, "follow": follow}, "time": {"T": 0.1},
+                              "method": {"name": "fd"}})
+        st = make_stepper(sc)
+        dt = st.suggested_dt()
+        while st.t < 0.1 - 1e-12:
+            st.advance(min(dt, 0.1 - st.t))
+        return st, np.array([area_subcell(st.psi, st.grid), *centroid_area(st.psi, st.grid),
+                             perimeter_contour(st.psi, st.grid)])
+
+    win, mw = run([-1.2, 1.2, -1.2, 1.2], True)
+    fix, mf = run([-1.2, 2.4, -1.2, 1.2], False)
+    shift = round((win.grid.x0 + 1.2) * 15)
+    assert shift >= 3, "the window did not follow the cell"
+    np.testing.assert_array_less(np.abs(mw - mf), 0.01 * np.array([2.3e-3, 4.1e-4, 6.2e-4, 6.3e-3]))
+    # b moved with the grid: on the common nodes it matches the fixed run inside the cell, b0 outside
+    b_fix = fix.b[shift:shift + win.grid.nx]
+    inside = win.psi < 0
+    assert np.abs(win.b - b_fix)[inside].max() < 1e-4 * B0
+    assert np.all(win.b[win.psi > 0.1] == B0)
 
 
 @pytest.mark.parametrize("opts", [dict(ghost="linear", theta_min=0.5), dict(ghost="node"),
@@ -182,3 +213,18 @@ def test_balance_identities_converge():
     ra, rm = lsq_rate(hs, ea), lsq_rate(hs, em)
     assert ra >= 0.73 - 0.2 and ea[-1] < 0.06, (ra, ea)
     assert rm >= 0.94 - 0.2 and em[-1] < 2.0, (rm, em)
+
+
+def test_checkpoint_of_a_moved_window(tmp_path):
+    """With grid.follow the checkpoint's grid is the moved window; a resumed run continues it exactly."""
+    sc = circle_scene(20).with_changes(**{"grid.follow": True})  # the circle is 5 cells left of the centre
+    st = make_stepper(sc)
+    run_steps(st, st.suggested_dt(), 20)
+    assert st.grid.x0 == pytest.approx(-1.25)
+    st.save_state(tmp_path / "ck.npz")
+    st2 = load_stepper(sc, tmp_path / "ck.npz")
+    assert st2.grid == st.grid
+    run_steps(st, st.suggested_dt(), 10)
+    run_steps(st2, st2.suggested_dt(), 10)
+    np.testing.assert_array_equal(st.psi, st2.psi)
+    np.testing.assert_array_equal(st.b, st2.b)

@@ -11,6 +11,10 @@ One step from ``(psi^n, b^n)`` (all on the background grid)::
     U = V n      psi^{n+1} by ENO2 + Heun                     (fem_cell.levelset.advect.advect_eno2)
     every J steps: reinitialise psi in a band of alpha cells  (fem_cell.levelset.reinit)
 
+With ``grid.follow`` the grid moves by whole cells with the cell (every
+:data:`FOLLOW_EVERY` steps): psi and b move unchanged, entering nodes get
+their distance to the contour and ``b0``.
+
 The choices where the paper is silent are the ``[method.fd]`` keys of the
 scene (see ``docs/fd_reference.md``). Stability of FTCS is checked every
 step: a non-finite b, or ``max b > b0 (1 + blowup_tol)`` (the maximum
@@ -44,6 +48,7 @@ from ..levelset.geometry import (
 )
 from ..levelset.grid import Grid
 from ..levelset.reinit import reinitialize
+from ..levelset.window import recenter
 from ..model import area_rate, mass_rate, normal_speed
 from ..scene import Scene
 from ..stages import StageTimer
@@ -63,6 +68,10 @@ STAGES = ("gradb", "ftcs", "geometry", "speed", "advect", "reinit", "diagnostics
 
 #: Default dt = h^2 / (DT_FACTOR f b0), as in the paper.
 DT_FACTOR = 5.0
+
+#: With ``grid.follow``, the window is re-centred every this many steps: at the paper's dt the cell moves
+#: about a cell in 150 steps, so it stays within two cells of the centre.
+FOLLOW_EVERY = 10
 
 
 @dataclass(frozen=True)
@@ -108,9 +117,7 @@ class FDStepper:
     name = "fd"
 
     def __init__(self, scene: Scene):
-        if scene["grid.follow"]:
-            raise SceneError(f"{scene.source}: grid.follow = true: not supported by the fd method "
-                             "(the paper's grid is fixed); enlarge grid.extent instead")
+        self.follow = bool(scene["grid.follow"])
         self.opts = FDOptions.from_scene(scene)
         self.scene = scene
         self.params = scene.params
@@ -177,7 +184,21 @@ class FDStepper:
             self.b, self._b_new = self._b_new, self.b
         self.t += dt
         self._last_dt = dt
+        if self.follow and self.steps % FOLLOW_EVERY == 0:
+            self._follow()
         return dt
+
+    def _follow(self) -> None:
+        """Move the window by whole cells to the area centroid (:func:`fem_cell.levelset.window.recenter`).
+
+        psi and b move with it unchanged; the nodes entering the window are far outside the cell: psi
+        gets their signed distance to the zero contour, b the value ``b0`` that FD keeps outside the cell.
+        """
+        grid, (psi, b), shift = recenter(self.grid, self.psi, self.b, centroid=centroid_area(self.psi, self.grid),
+                                         fill=["distance", self.params.b0])
+        if shift != (0, 0):
+            log.debug("fd: window moved by %s cells at t = %.6g", shift, self.t)
+            self.grid, self.psi, self.b = grid, psi, b
 
     def diagnostics(self) -> dict[str, float]:
         """Area (the paper's vertex count), perimeter (the paper's ``int div n``), psi-weighted centroid.
@@ -281,11 +302,16 @@ class FDStepper:
                  grid=np.array([self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny]))
 
     def load_state(self, path: Path) -> None:
-        """Restore the state written by :meth:`save_state` (same grid)."""
+        """Restore the state written by :meth:`save_state` (same grid; with ``grid.follow``, moved by whole cells)."""
         with np.load(Path(path)) as z:
             g = z["grid"]
-            if not np.allclose(g, [self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny]):
+            own = np.array([self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny])
+            shift = (g[:2] - own[:2]) / self.grid.h
+            same = np.allclose(g[2:], own[2:]) and (
+                np.allclose(shift, 0.0) or (self.follow and np.allclose(shift, np.rint(shift), atol=1e-6)))
+            if not same:
                 raise SceneError(f"{path}: the checkpoint's grid {g.tolist()} differs from the scene's")
+            self.grid = Grid(float(g[0]), float(g[1]), float(g[2]), int(g[3]), int(g[4]))
             self.psi = z["psi"].copy()
             self.b = z["b"].copy()
             self.t = float(z["t"])

@@ -1,14 +1,17 @@
 r"""The level-set stages of the FE step: extension of V_n, transport of psi, reinitialisation.
 
-* :meth:`LevelSetMotion.extend` -- the boundary speed to every grid node within
-  :data:`EXTENSION_BAND` cells of the interface (closest point, constant along the normal;
-  :func:`fem_cell.levelset.extension.extend_from_boundary`), 0 beyond;
+* :meth:`LevelSetMotion.extend` -- the boundary speed to the grid nodes of the narrow band
+  (closest point, constant along the normal; :meth:`fem_cell.levelset.band.NarrowBand.extend`), 0 beyond;
 * :meth:`LevelSetMotion.move` -- ``psi^{n+1}``: Godunov ENO2 + Heun for the explicit speed, then
   (``curvature = "semi-implicit"``) the curvature motion ``psi_t = C2 kappa |grad psi|`` by the
   semi-implicit step (:class:`fem_cell.levelset.curvature_si.SemiImplicitCurvature`); Lie
   splitting of the two;
 * :meth:`LevelSetMotion.reinit` -- reinitialisation in a band of :data:`REINIT_BAND` cells,
   psi clamped to ``|psi| <= REINIT_BAND h`` beyond it.
+
+All three run on the block of nodes around the band ``|psi| < REINIT_BAND h``
+(:class:`fem_cell.levelset.band.NarrowBand`): a clamped, flat psi does not move, and inside the band
+the values are those of the whole-grid computation (to round-off; ``tests/test_levelset_band.py``).
 """
 
 from __future__ import annotations
@@ -16,20 +19,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..levelset.advect import advect_normal
+from ..levelset.band import NarrowBand
 from ..levelset.curvature_si import SemiImplicitCurvature
-from ..levelset.extension import extend_from_boundary
 from ..levelset.grid import Grid
-from ..levelset.reinit import reinitialize
 from ..model import ModelParams
 
-__all__ = ["LevelSetMotion", "REINIT_BAND", "EXTENSION_BAND"]
+__all__ = ["LevelSetMotion", "REINIT_BAND"]
 
-#: Reinitialisation band (grid cells).
+#: The band (grid cells): psi is reinitialised within it and clamped to +-REINIT_BAND h beyond, and all
+#: the level-set work runs on the block of nodes around it.
 REINIT_BAND = 20.0
-#: V is extended to the nodes within this many cells of the interface (0 beyond). The interface moves
-#: at most cfl cells per step and psi is reinitialised every J steps, so the band edge never comes near it.
-EXTENSION_BAND = 30.0
 
 
 class LevelSetMotion:
@@ -57,7 +56,11 @@ class LevelSetMotion:
     def extend(self, grid: Grid, psi: NDArray[np.float64], points: NDArray[np.float64],
                values: NDArray[np.float64]) -> NDArray[np.float64]:
         """Boundary values to the grid nodes of the band (0 beyond)."""
-        return extend_from_boundary(grid, psi, points, values, band=EXTENSION_BAND, fill=0.0)
+        band = NarrowBand(grid, REINIT_BAND)
+        blk = band.block(psi)
+        Vg = np.zeros(grid.shape)
+        Vg[blk.slices] = band.extend(psi, blk, points, values)
+        return Vg
 
     def _curvature(self, grid: Grid, dt: float) -> SemiImplicitCurvature:
         si = self._si.get(dt)
@@ -72,18 +75,14 @@ class LevelSetMotion:
         the dominant protrusion motion second order in time (Heun) on the flux-free circle, whose
         translation and curvature flow commute (``docs/fe_solver.md``).
         """
-        psi = advect_normal(psi, Vg, grid.h, dt)
-        if self.curvature_step:
-            psi = self._curvature(grid, dt).step(psi, None)
-        return psi
+        band = NarrowBand(grid, REINIT_BAND)
+        blk = band.block(psi)
+        return band.move(psi, blk, Vg[blk.slices], dt, self.params.C2 if self.curvature_step else 0.0)
 
     def reinit(self, psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
         """Reinitialise in the band, then clamp ``|psi| <= REINIT_BAND h`` beyond it.
 
-        V is extended to a band only (:data:`EXTENSION_BAND`), so psi far from the interface does
-        not move; the clamp keeps those stale values of the right sign and harmless when the
-        interface comes near.
+        psi beyond the band is flat and does not move; the clamp keeps those values of the right sign
+        and harmless when the interface comes near.
         """
-        psi = reinitialize(psi, h, band=REINIT_BAND)
-        lim = REINIT_BAND * h
-        return np.clip(psi, -lim, lim, out=psi)
+        return NarrowBand(Grid(0.0, 0.0, h, *psi.shape), REINIT_BAND).reinit(psi)

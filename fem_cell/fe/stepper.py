@@ -56,6 +56,10 @@ __all__ = ["FEStepper", "FEOptions", "StepRecord", "load_stepper", "boundary_geo
 
 log = logging.getLogger(__name__)
 
+#: gmsh smoothing passes by geometry order: none for straight meshes (half of gmsh's time; smallest angle
+#: 33 instead of 38 degrees), one for curved P2 meshes, whose pointwise flux needs it (docs/performance.md).
+MESH_SMOOTHING = {1: 0, 2: 1}
+
 #: Stages timed by :meth:`FEStepper.stage_times`.
 STAGES = ("contour", "mesh", "transfer", "newton", "flux", "boundary", "extension", "eno", "reinit", "output",
           "diagnostics")
@@ -312,7 +316,7 @@ class FEStepper:
             self.t, self.steps = float(z["t"]), int(z["steps"])
             if self.solver is not None and "b" in z and len(z["mesh_contour"]):
                 rb = resample_polygon(z["mesh_contour"], o.mesh_size, thin=0.25 * self.h)
-                self.solver.set_mesh(mesh_polygon(rb, o.mesh_size, order=o.order))
+                self.solver.set_mesh(mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order]))
                 x = self.solver.V.tabulate_dof_coordinates()[:, :2]
                 dist, idx = cKDTree(z["b_dofs"]).query(x)
                 self.solver.b1.x.array[:] = z["b"][idx]
@@ -334,7 +338,8 @@ class FEStepper:
         if self.solver is None:
             return None
         with self.timer("mesh"):
-            cm = mesh_polygon(rb, self.opts.mesh_size, order=self.opts.order)
+            o = self.opts
+            cm = mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order])
         with self.timer("transfer"):
             return self.solver.set_mesh(cm)
 
@@ -363,7 +368,10 @@ class FEStepper:
 
     def _recenter(self) -> None:
         xc, yc = polygon_centroid(self._contour())
-        self.grid, (self.psi,), _ = recenter(self.grid, self.psi, centroid=(xc, yc))
+        self.grid, (self.psi,), shift = recenter(self.grid, self.psi, centroid=(xc, yc))
+        if shift != (0, 0):  # the entering nodes carry their distance to the contour: clamped like the rest
+            lim = REINIT_BAND * self.grid.h
+            np.clip(self.psi, -lim, lim, out=self.psi)
         self._contour_cache = None
 
     def _accept(self, trial: Trial, transfer: TransferInfo | None, dt: float, contour: NDArray[np.float64]) -> None:

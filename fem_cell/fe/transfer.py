@@ -4,7 +4,9 @@ The mesh of ``Omega^{n+1}`` is new every step; the previous time levels of b
 (``b^n``, and ``b^{n-1}`` for BDF2) live on older meshes. They are moved onto
 the new function space by evaluating them at its dof coordinates; new dofs
 outside the old mesh (where the boundary advanced) get ``b0``, the boundary
-value, which is the field's value on the old boundary.
+value, which is the field's value on the old boundary. On straight-sided meshes the points are located
+by :class:`fem_cell.fe.locate.CellLocator` (the same cells and values as DOLFINx's point evaluation,
+``tests/test_fe_locate.py``), on curved ones by DOLFINx.
 
 :func:`transfer` is the whole stage: old functions in, new functions out.
 """
@@ -17,6 +19,7 @@ import numpy as np
 from dolfinx import fem
 
 from . import dolfinx_compat as compat
+from .locate import CellLocator
 
 __all__ = ["Transferred", "TransferInfo", "transfer"]
 
@@ -84,12 +87,26 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float) ->
     Transferred
     """
     pts = new_space.tabulate_dof_coordinates()[:, :2]
-    cells = compat.locate_cells(old_mesh, compat.bb_tree(old_mesh), pts)
-    inside = cells >= 0
+    old_space = levels[0].function_space
+    if old_mesh.geometry.cmap.degree == 1 and old_space.ufl_element().degree() in (1, 2):
+        # straight triangles: the bins of the old mesh (built once, here, the one time it is the old mesh)
+        # and barycentric coordinates instead of DOLFINx's tree, collisions and evaluation from scratch
+        loc = CellLocator(old_space)
+        cells, lam = loc.locate(pts)
+        inside = cells >= 0
+
+        def values(u):
+            return loc.evaluate(u.x.array, cells[inside], lam[inside])
+    else:
+        cells = compat.locate_cells(old_mesh, compat.bb_tree(old_mesh), pts)
+        inside = cells >= 0
+
+        def values(u):
+            return compat.eval_function(u, pts[inside], cells[inside])
     out = []
     for u in levels:
         vals = np.full(len(pts), b0)
-        vals[inside] = compat.eval_function(u, pts[inside], cells[inside])
+        vals[inside] = values(u)
         f = fem.Function(new_space)
         f.x.array[:] = vals
         out.append(f)

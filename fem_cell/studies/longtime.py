@@ -1,7 +1,7 @@
 """Long-time behaviour: the four seed shapes settle onto one traveling domain.
 
-Each shape is run long enough to settle (area, perimeter and vx flat), on a
-grid fitted to its path, and the three curves of all four shapes are drawn in
+Each shape is run long enough to settle (area, perimeter and vx flat), in a
+3 x 3 window that follows it (FE and FD alike), and the three curves of all four shapes are drawn in
 one figure, with the traveling-domain values (the fixed point of section 4)
 as horizontal lines when that solver is available.
 """
@@ -16,7 +16,7 @@ from typing import Any
 
 from ..io import read_diagnostics
 from ..scene import load_scene
-from .common import ACCURATE_COLUMNS, fit_extent, markdown_table, run_case, window_extent, write_rows_csv
+from .common import ACCURATE_COLUMNS, markdown_table, run_case, window_extent, write_rows_csv
 from .convergence import _fe_available
 
 __all__ = ["longtime", "SHAPES", "LONG_T"]
@@ -47,14 +47,9 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
     for shape in SHAPES:
         base = load_scene(SCENES / f"{shape}.toml")
         s = base.with_changes(**{f"model.{k}": v for k, v in model.items()}, **{"time.T": T, "method.name": method})
-        if method == "fe":
-            # the FE solver supports a moving window: a 3 x 3 box around the cell, following it
-            extent = window_extent(s, WINDOW)
-            settings = {"grid.extent": extent, "grid.follow": True}
-        else:  # FD: no moving window; a grid fitted to the whole path
-            coarse = s.with_changes(**{"grid.h": 0.2})  # snap the fitted extent to a multiple of 0.2
-            extent = fit_extent(coarse, T)
-            settings = {"grid.extent": extent}
+        # both methods: a 3 x 3 box around the cell that follows it
+        extent = window_extent(s, WINDOW)
+        settings = {"grid.extent": extent, "grid.follow": True}
         case = run_case(s, out / "runs", shape, {**settings, "output.every": T / 10})
         runs[shape] = out / "runs" / shape / "diagnostics.csv"
         row = {"shape": shape, "status": case.status, **{k: case.values.get(k, math.nan) for k in
@@ -73,8 +68,8 @@ def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None
     _plot(out / "longtime.png", runs, trav, method)
     md = [f"# Long-time behaviour of the four seed shapes ({method.upper()})\n\n",
           f"End time T = {T:g} (area and perimeter flat after t ~ 1). "
-          + ("Grid: a 3 x 3 window around the cell that follows it (grid.follow), h = 1/30, mesh 0.05.\n\n"
-             if method == "fe" else "Grid fitted to the shape's path (front-speed bound times T plus a margin).\n\n"),
+          + "Grid: a 3 x 3 window around the cell that follows it (grid.follow), h = 1/30"
+          + (", mesh 0.05.\n\n" if method == "fe" else ".\n\n"),
           "Columns 'mean_*': the settled state, averages over t >= T/2 (mean_vx: the centroid's displacement over "
           "that window divided by its length); the others are the values at T.\n\n",
           markdown_table(rows, ["shape", "status", "t", "area", "perimeter", "vx", "vy", "mean_area",
