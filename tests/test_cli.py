@@ -31,7 +31,7 @@ def test_bad_input_exit_2_one_line(capsys, scenes_dir, args, pattern):
 
 def test_console_script_help_and_exit_code(scenes_dir, tmp_path):
     exe = [sys.executable, "-m", "fem_cell.cli"]
-    for sub in ([], ["check"], ["run"], ["traveling"], ["study"]):
+    for sub in ([], ["check"], ["run"], ["traveling"], ["study"], ["view"]):
         r = subprocess.run(exe + sub + ["--help"], capture_output=True, text=True)
         assert r.returncode == 0 and "usage: fem-cell" in r.stdout
     bad = tmp_path / "bad.toml"
