@@ -240,3 +240,34 @@ def test_many_remeshes_do_not_leak():
     gc.collect()
     assert _rss_mb() - r0 < 5.0
     s.close()
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+def test_forms_on_a_later_mesh_equal_fresh_ones(degree):
+    """From the second mesh on, set_mesh re-binds the compiled kernels without UFL (compat.rebind): the residual,
+    Jacobian, mass and area on that mesh equal those of a solver that built its forms there from UFL."""
+    from fem_cell.fe import dolfinx_compat as compat
+
+    p = ModelParams()
+    s = ActinSolver(p, degree)
+    s.set_mesh(mesh_polygon(circle(0.5), 0.1))
+    assert s.step(0.01).converged
+    s.advance_levels()
+    m2 = mesh_polygon(circle(0.52) + [0.01, 0.0], 0.1)
+    s.set_mesh(m2)  # rebound forms
+    fresh = ActinSolver(p, degree)
+    fresh.set_mesh(m2)  # forms from UFL on this mesh
+    for name in ("b", "b1", "b2"):
+        getattr(fresh, name).x.array[:] = getattr(s, name).x.array
+    for a, b in ((s, fresh), (fresh, s)):
+        a.c_t.value, a.a0.value, a.a1.value, a.a2.value, a.k.value = 100.0, 1.5, -2.0, 0.5, 3.0
+    Fs, Ff = compat.create_vector(s.F_form), compat.create_vector(fresh.F_form)
+    compat.assemble_vector(Fs, s.F_form)
+    compat.assemble_vector(Ff, fresh.F_form)
+    assert np.abs(Fs.array - Ff.array).max() < 1e-12 * np.abs(Ff.array).max()
+    As, Af = compat.create_matrix(s.J_form), compat.create_matrix(fresh.J_form)
+    compat.assemble_matrix(As, s.J_form)
+    compat.assemble_matrix(Af, fresh.J_form)
+    assert (As - Af).norm() < 1e-12 * Af.norm()
+    assert s.area == fresh.area and s.mass() == pytest.approx(fresh.mass(), rel=1e-14)
+    assert s._mass(s.b1) == pytest.approx(fresh._mass(fresh.b1), rel=1e-14)

@@ -109,6 +109,7 @@ class ActinSolver:
         self._have_b2 = False
         self._flux: BoundaryFlux | None = None
         self._A = self._F = self._du = None
+        self._layouts: dict[str, dict] = {}  # per geometry: the compiled forms, for rebind() on later meshes
         self._ksp = PETSc.KSP().create(PETSc.COMM_SELF)
         self._ksp.setType("preonly")
         pc = self._ksp.getPC()
@@ -169,19 +170,36 @@ class ActinSolver:
     def _make_forms(self) -> None:
         V, msh, p = self.V, self.cell_mesh.mesh, self.params
         b, b1, b2 = self.b, self.b1, self.b2
-        v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
-        c = lambda val: fem.Constant(msh, PETSc.ScalarType(val))  # noqa: E731
-        self.c_t, self.a0, self.a1, self.a2, self.k = c(0.0), c(1.0), c(-1.0), c(0.0), c(0.0)
-        f, gamma = c(p.diffusion_factor), c(p.gamma)
-        F = (self.c_t * (self.a0 * b + self.a1 * b1 + self.a2 * b2) * v
-             + f * b * ufl.inner(ufl.grad(b), ufl.grad(v))
-             - self.k * b.dx(0) * v + gamma * b * v) * ufl.dx
-        J = ufl.derivative(F, b, du)
         tag = f"actin-p{self.degree}"
-        self.F_form, self.J_form = compat.form(F, tag + "-F"), compat.form(J, tag + "-J")
-        self._M_form = compat.form(b * ufl.dx, tag + "-M")
-        self._area = float(fem.assemble_scalar(compat.form(c(1.0) * ufl.dx(domain=msh), tag + "-A")))
-        self._bmass_form = compat.form(v * ufl.ds, tag + "-ds")
+        cmap = str(msh.ufl_domain().ufl_coordinate_element())  # the kernels depend on the geometry's degree
+        layouts = self._layouts.get(cmap) if compat.CAN_REBIND else None
+        if layouts is None:
+            v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+            c = lambda val: fem.Constant(msh, PETSc.ScalarType(val))  # noqa: E731
+            self.c_t, self.a0, self.a1, self.a2, self.k = c(0.0), c(1.0), c(-1.0), c(0.0), c(0.0)
+            f, gamma = c(p.diffusion_factor), c(p.gamma)
+            F = (self.c_t * (self.a0 * b + self.a1 * b1 + self.a2 * b2) * v
+                 + f * b * ufl.inner(ufl.grad(b), ufl.grad(v))
+                 - self.k * b.dx(0) * v + gamma * b * v) * ufl.dx
+            J = ufl.derivative(F, b, du)
+            forms = {"F": compat.form(F, tag + "-F"), "J": compat.form(J, tag + "-J"),
+                     "M": compat.form(b * ufl.dx, tag + "-M"),
+                     "A": compat.form(c(1.0) * ufl.dx(domain=msh), tag + "-A"),
+                     "ds": compat.form(v * ufl.ds, tag + "-ds")}
+            if compat.CAN_REBIND:
+                # Later meshes get these kernels without building UFL again (a third of set_mesh): keep which
+                # of b, b1, b2 each form takes, in its order, and the constants (their values are set per
+                # solve; the C++ constants do not belong to a mesh)
+                role = {id(b): "b", id(b1): "b1", id(b2): "b2"}
+                self._layouts = {cmap: {k: (fm, [role[id(u)] for u in fm._rebind[4]], list(fm._rebind[5]))
+                                        for k, fm in forms.items()}}
+        else:
+            funcs = {"b": b, "b1": b1, "b2": b2}
+            rank = {"F": 1, "J": 2, "M": 0, "A": 0, "ds": 1}
+            forms = {k: compat.rebind(fm, [V] * rank[k], [funcs[r] for r in roles], consts, msh)
+                     for k, (fm, roles, consts) in layouts.items()}
+        self.F_form, self.J_form, self._M_form, self._bmass_form = forms["F"], forms["J"], forms["M"], forms["ds"]
+        self._area = float(fem.assemble_scalar(forms["A"]))
         self.bdofs = compat.boundary_dofs(V, self.cell_mesh.facets)
         self._bc0 = compat.dirichletbc(PETSc.ScalarType(0.0), self.bdofs, V)
         for obj in (self._A, self._F, self._du):
@@ -196,6 +214,9 @@ class ActinSolver:
     def _mass(self, u: Any) -> float:
         if u is self.b:
             return float(fem.assemble_scalar(self._M_form))
+        layouts = self._layouts.get(str(self.cell_mesh.mesh.ufl_domain().ufl_coordinate_element()))
+        if layouts is not None and u.function_space is self.V:
+            return float(fem.assemble_scalar(compat.rebind(layouts["M"][0], [], [u], [], self.cell_mesh.mesh)))
         return float(fem.assemble_scalar(compat.form(u * ufl.dx, f"actin-p{self.degree}-M")))
 
     @property

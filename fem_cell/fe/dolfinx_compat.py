@@ -34,6 +34,7 @@ __all__ = [
     "DOLFINX_VERSION",
     "jit_params",
     "form",
+    "rebind",
     "function_space",
     "mesh_from_arrays",
     "gmsh_triangle_perm",
@@ -155,7 +156,32 @@ def form(ufl_form: Any, name: str | None = None):
     IT = dolfinx.cpp.fem.IntegralType
     subs = {IT.cell: subdomains.get("cell"), IT.exterior_facet: subdomains.get("exterior_facet"),
             IT.interior_facet: subdomains.get("interior_facet"), IT.vertex: subdomains.get("vertex")}
-    return _FormClass(ufcx_form, V, cpp_coeffs, cpp_consts, subs, mesh, module.ffi, code)
+    out = _FormClass(ufcx_form, V, cpp_coeffs, cpp_consts, subs, mesh, module.ffi, code)
+    # what rebind() needs: the kernels and the order in which they take coefficients and constants
+    out._rebind = (ufcx_form, module.ffi, code, all(v is None for v in subs.values()),
+                   tuple(coeffs[ufcx_form.original_coefficient_position[i]] for i in range(ufcx_form.num_coefficients)),
+                   tuple(consts))
+    return out
+
+
+#: Whether :func:`rebind` is available (DOLFINx 0.5/0.6).
+CAN_REBIND = not _NEW
+
+
+def rebind(template: Any, spaces: list, coefficients: list, constants: list, mesh: Any):
+    """The compiled form ``template`` (from :func:`form`) on other spaces, coefficients and constants.
+
+    No UFL at all: the coefficients and constants are given in the order of ``template``'s own
+    (``template._rebind[4]`` and ``[5]`` list the objects it was built with), the argument spaces in
+    argument order. For forms without subdomain data (plain ``dx``, ``ds``).
+    """
+    ufcx_form, ffi, code, plain = template._rebind[:4]
+    if not plain:
+        raise ValueError("rebind: the form has subdomain data")
+    IT = dolfinx.cpp.fem.IntegralType
+    subs = {IT.cell: None, IT.exterior_facet: None, IT.interior_facet: None, IT.vertex: None}
+    return _FormClass(ufcx_form, [V._cpp_object for V in spaces], [c._cpp_object for c in coefficients],
+                      [c._cpp_object for c in constants], subs, getattr(mesh, "_mesh", mesh), ffi, code)
 
 
 _FormClass = type("Form", (fem.forms.FormMetaClass, dolfinx.cpp.fem.Form_float64), {}) if not _NEW else None
