@@ -12,8 +12,10 @@ flux on, beta in [2.5, 6]):
 Speed-up = wall(1 worker) / wall(2 workers) per engine. Per-point overhead =
 (wall(engine, 1 worker) - wall(in-process)) / 8: a fresh process per point
 (interpreter, imports, MPI singleton), the scheduler's polling, results.csv
-and the plots, spread over the points. Every sweep's results.csv is checked
-to give the same rows as the others.
+and the plots, spread over the points. The same difference in CPU time
+(user + sys of this process, or of the sweep and all its processes) is also
+given: unlike the wall time it hardly depends on what else the machine runs.
+Every sweep's results.csv is checked to give the same rows as the others.
 
 Run::
 
@@ -26,6 +28,7 @@ import argparse
 import csv
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -54,21 +57,27 @@ def sweep_text(T: float) -> str:
 '''
 
 
-def in_process(sweep_file: Path, out: Path) -> float:
-    """The points one after another in this process, without an engine."""
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def in_process(sweep_file: Path, out: Path) -> tuple[float, float]:
+    """The points one after another in this process, without an engine: (wall, CPU) seconds."""
     import importlib
 
     from fem_cell.sweep import load_sweep
     from fem_cell.timeloop import run
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for p in load_sweep(sweep_file).points:
         mod = importlib.import_module({"fd": "fem_cell.fd", "fe": "fem_cell.fe"}[p.scene.method])
         run(p.scene, mod.make_stepper(p.scene), out / p.id, progress=False)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def engine(sweep_file: Path, out: Path, name: str, n: int) -> float:
+def engine(sweep_file: Path, out: Path, name: str, n: int) -> tuple[float, float]:
+    """One ``fem-cell sweep`` command: (wall, CPU of it and every process it started) seconds."""
     cmd = [sys.executable, "-m", "fem_cell.cli", "sweep", str(sweep_file), "--out", str(out)]
     env = dict(os.environ)
     if name == "mpi":
@@ -76,12 +85,12 @@ def engine(sweep_file: Path, out: Path, name: str, n: int) -> float:
         env.update(MPI_ENV)
     else:
         cmd += ["--workers", str(n)]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _children_cpu()
     r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
     if r.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}")
-    return wall
+    return wall, cpu
 
 
 def rows(out: Path) -> list[dict[str, str]]:
@@ -101,34 +110,45 @@ def main() -> None:
     cases = [("in-process", None, 1), ("local", "local", 1), ("local", "local", 2), ("mpi", "mpi", 1),
              ("mpi", "mpi", 2)]
     walls: dict[str, list[float]] = {}
+    cpus: dict[str, list[float]] = {}
     reference = None
     for rnd in range(args.rounds):
         for label, name, n in cases:
             out = args.out / f"{label}_{n}_{rnd}"
             shutil.rmtree(out, ignore_errors=True)
             key = f"{label} {n}" if name else label
-            wall = in_process(sweep_file, out) if name is None else engine(sweep_file, out, name, n)
+            wall, cpu = in_process(sweep_file, out) if name is None else engine(sweep_file, out, name, n)
             walls.setdefault(key, []).append(wall)
+            cpus.setdefault(key, []).append(cpu)
             if name is not None:
                 got = rows(out)
                 reference = reference or got
                 assert got == reference, f"{key}: results.csv differs from the first engine's"
-            print(f"round {rnd + 1}: {key:12s} {wall:7.1f} s", flush=True)
+            print(f"round {rnd + 1}: {key:12s} {wall:7.1f} s wall {cpu:7.1f} s CPU, load average "
+                  f"{os.getloadavg()[0]:.1f}", flush=True)
     best = {k: min(v) for k, v in walls.items()}
+    cpu = {k: min(v) for k, v in cpus.items()}
     n_pts = len(BETAS)
     res = {
-        "points": n_pts, "T": args.T, "rounds": args.rounds, "wall_s": walls, "cores": len(os.sched_getaffinity(0)),
+        "points": n_pts, "T": args.T, "rounds": args.rounds, "wall_s": walls, "cpu_s": cpus,
+        "cores": len(os.sched_getaffinity(0)),
         "load_average_at_end": os.getloadavg(),
         "speedup_local": best["local 1"] / best["local 2"], "speedup_mpi": best["mpi 1"] / best["mpi 2"],
         "overhead_per_point_local_s": (best["local 1"] - best["in-process"]) / n_pts,
         "overhead_per_point_mpi_s": (best["mpi 1"] - best["in-process"]) / n_pts,
+        "cpu_overhead_per_point_local_s": (cpu["local 1"] - cpu["in-process"]) / n_pts,
+        "cpu_overhead_per_point_mpi_s": (cpu["mpi 1"] - cpu["in-process"]) / n_pts,
     }
     (args.out / "bench_sweep.json").write_text(json.dumps(res, indent=1) + "\n")
-    print(f"\n| engine | 1 worker (s) | 2 workers (s) | speed-up | overhead per point (s) |\n|---|---|---|---|---|")
+    print("\n| engine | wall, 1 worker (s) | wall, 2 workers (s) | speed-up | overhead per point, wall (s) | "
+          "CPU, 1 worker (s) | overhead per point, CPU (s) |\n|---|---|---|---|---|---|---|")
     for e in ("local", "mpi"):
         print(f"| {e} | {best[f'{e} 1']:.1f} | {best[f'{e} 2']:.1f} | {res[f'speedup_{e}']:.2f}x | "
-              f"{res[f'overhead_per_point_{e}_s']:.2f} |")
-    print(f"\nin-process (no engine, 8 points serially): {best['in-process']:.1f} s; best of {args.rounds} round(s); "
+              f"{res[f'overhead_per_point_{e}_s']:.2f} | {cpu[f'{e} 1']:.1f} | "
+              f"{res[f'cpu_overhead_per_point_{e}_s']:.2f} |")
+    print(f"\nin-process (no engine, 8 points serially): {best['in-process']:.1f} s wall, "
+          f"{cpu['in-process']:.1f} s CPU; "
+          f"best of {args.rounds} round(s); "
           f"load average at the end {os.getloadavg()[0]:.1f} on {res['cores']} cores; identical results.csv rows "
           f"from every engine run (wall_time_s aside)")
 

@@ -41,7 +41,9 @@ TWO_POINTS = BASE + 'combine = "zip"\n' + TINY_SET + """[axes]
 "model.terms" = [["protrusion", "curvature"], ["protrusion", "curvature", "flux"]]
 """
 
-MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1", "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+#: OpenMPI as root (containers, CI) and on a machine with fewer cores than ranks.
+MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
 
 
 def _cli(*args: str, mpi: int = 0, **kw) -> subprocess.CompletedProcess:
@@ -130,7 +132,7 @@ def test_settled_means_exact_on_a_linear_path(tmp_path):
     assert settled_means(p, T) == {}
 
 
-def test_local_and_mpi_engines_same_rows_then_rerun_skips(tmp_path):
+def test_local_and_mpi_engines_same_rows_then_rerun_skips(tmp_path, capsys):
     """A blow-up is recorded and the other point goes on; both engines write the same rows; a rerun runs nothing."""
     f = tmp_path / "two.toml"
     f.write_text(TWO_POINTS)
@@ -150,16 +152,17 @@ def test_local_and_mpi_engines_same_rows_then_rerun_skips(tmp_path):
     assert _rows_without_timing(out_mpi / "results.csv", out_mpi) == _rows_without_timing(
         out_local / "results.csv", out_local)
 
+    # a rerun (in this process: nothing is left to start a point for) keeps every finished point as it is
     stamp = (out_local / "runs" / rows[0]["point"] / "summary.json").stat().st_mtime_ns
-    r = _cli("sweep", str(f), "--out", str(out_local))
-    assert r.returncode == 3 and "2 finished before, 0 to resume, 0 to start" in r.stdout
+    assert main(["sweep", str(f), "--out", str(out_local)]) == 3
+    assert "2 finished before, 0 to resume, 0 to start" in capsys.readouterr().out
     assert (out_local / "runs" / rows[0]["point"] / "summary.json").stat().st_mtime_ns == stamp
     assert read_results(out_local / "results.csv") == rows
 
     # the same folder with other settings is refused, not mixed in
     f.write_text(TWO_POINTS.replace('"time.T" = 0.05', '"time.T" = 0.04'))
-    r = _cli("sweep", str(f), "--out", str(out_local))
-    assert r.returncode == 2 and "holds a point run with other settings (time.T = 0.05 there, 0.04 now)" in r.stderr
+    assert main(["sweep", str(f), "--out", str(out_local)]) == 2
+    assert "holds a point run with other settings (time.T = 0.05 there, 0.04 now)" in capsys.readouterr().err
 
 
 def test_mpi_bad_sweep_one_line_from_rank_0(tmp_path):
@@ -218,3 +221,18 @@ def test_killed_sweep_keeps_rows_and_resumes_the_stopped_point(tmp_path):
     (want,) = read_results(ref / "results.csv")
     for k in ("t", "area", "perimeter", "xc"):
         assert float(rows[1][k]) == pytest.approx(float(want[k]), rel=1e-12, abs=1e-12), k
+
+
+def test_one_sweep_per_folder_at_a_time(tmp_path, capsys):
+    from fem_cell.sweep.driver import _lock
+
+    f = tmp_path / "s.toml"
+    f.write_text(BASE + TINY_SET + '[axes]\n"model.beta" = [2.5]\n')
+    held = _lock(tmp_path / "out")  # as a running sweep holds it
+    try:
+        assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "another fem-cell sweep is writing into it" in err and len(err.splitlines()) == 1
+        assert not (tmp_path / "out" / "runs").exists()
+    finally:
+        held.close()

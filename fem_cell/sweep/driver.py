@@ -17,6 +17,7 @@ base scene changed) is an error, not silently mixed in.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import shutil
 import time
@@ -72,6 +73,19 @@ def _first_difference(a: Any, b: Any, prefix: str = "") -> str:
                 return d
         return ""
     return "" if a == b else f"{prefix} = {a!r} there, {b!r} now"
+
+
+def _lock(out: Path):
+    """Hold ``out/sweep.lock`` for the sweep: two sweeps writing into one folder would run points twice."""
+    out.mkdir(parents=True, exist_ok=True)
+    f = (out / "sweep.lock").open("a")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.close()
+        raise SceneError(f"--out {out}: another fem-cell sweep is writing into it; wait for it to end, "
+                         "or give another --out") from None
+    return f
 
 
 def prepare(sweep: Sweep, out: Path) -> tuple[list[PointTask], list[dict[str, str]], SweepReport]:
@@ -156,21 +170,24 @@ def run_sweep(path: str | Path, out: str | Path, engine: str = "local", workers:
             comm = MPI.COMM_WORLD
         # rank 0 validates and lays out DIR; the others learn whether to go on, and why not
         state: tuple = ("ok", "")
+        failure: Exception | None = None
         if comm.rank == 0:
             try:
                 sweep = load_sweep(path)
+                lock = _lock(out)
                 tasks, kept, report = prepare(sweep, out)
-            except SceneError as exc:
-                state = ("error", str(exc))
+            except Exception as exc:  # whatever it is, the other ranks must not wait for work forever
+                failure, state = exc, ("error", str(exc))
         state = comm.bcast(state, root=0)
         if state[0] == "error":
-            raise SceneError(state[1]) if comm.rank == 0 else RankError(state[1])
+            raise failure if failure is not None else RankError(state[1])
         if comm.rank != 0:
             run_mpi([], workers or 1, lambda r: None, comm)
             return None
         n_slots = comm.size * (workers or 1)
     else:
         sweep = load_sweep(path)
+        lock = _lock(out)
         tasks, kept, report = prepare(sweep, out)
         n_slots = workers or default_workers()
     header = columns(sweep)
@@ -189,18 +206,21 @@ def run_sweep(path: str | Path, out: str | Path, engine: str = "local", workers:
         say(f"[{len(rows)}/{len(sweep.points)}] {row['point']}: {row['status']}{wall}"
             + (f"; {main}" if main else "") + (f"; {row['message']}" if row["message"] else ""))
 
-    if engine == "mpi":
-        run_mpi(tasks, workers or 1, on_result, comm)
-    else:
-        run_local(tasks, n_slots, on_result)
-    order = {p.id: i for i, p in enumerate(sweep.points)}
-    report.rows = sorted(rows.values(), key=lambda r: order[r["point"]])
-    ResultsFile(out / "results.csv", header, report.rows)  # the finished table, in point order
-    report.plots = plot_sweep(out, sweep, report.rows)
-    report.wall_time_s = time.perf_counter() - t0
-    counts = ", ".join(f"{n} {s}" for s, n in sorted(report.counts().items()))
-    say(f"done: {len(report.rows)} points ({counts}) in {report.wall_time_s:.1f} s; {out}/results.csv"
-        + (f", plots {', '.join(p.name for p in report.plots)}" if report.plots else ""))
+    try:
+        if engine == "mpi":
+            run_mpi(tasks, workers or 1, on_result, comm)
+        else:
+            run_local(tasks, n_slots, on_result)
+        order = {p.id: i for i, p in enumerate(sweep.points)}
+        report.rows = sorted(rows.values(), key=lambda r: order[r["point"]])
+        ResultsFile(out / "results.csv", header, report.rows)  # the finished table, in point order
+        report.plots = plot_sweep(out, sweep, report.rows)
+        report.wall_time_s = time.perf_counter() - t0
+        counts = ", ".join(f"{n} {s}" for s, n in sorted(report.counts().items()))
+        say(f"done: {len(report.rows)} points ({counts}) in {report.wall_time_s:.1f} s; {out}/results.csv"
+            + (f", plots {', '.join(p.name for p in report.plots)}" if report.plots else ""))
+    finally:
+        lock.close()
     return report
 
 

@@ -47,7 +47,7 @@ def plot_sweep(out_dir: str | Path, sweep: Sweep, rows: Sequence[Mapping[str, st
         for r in ok:
             groups.setdefault(tuple(r[k] for k in others), []).append(r)
         n = len(quantities)
-        ncol = min(3, n)
+        ncol = 2 if n == 4 else min(3, n)
         nrow = math.ceil(n / ncol)
         fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow), squeeze=False, constrained_layout=True)
         for ax, q in zip(axes.flat, quantities):
