@@ -19,7 +19,7 @@ Every sweep's results.csv is checked to give the same rows as the others.
 
 Run::
 
-    python benchmarks/bench_sweep.py [--rounds 1] [--T 0.04] [--out /tmp/bench_sweep]
+    python benchmarks/bench_sweep.py [--rounds 1] [--T 0.2] [--out /tmp/bench_sweep]
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def sweep_text(T: float) -> str:
 [set]
 "method.name" = "fd"
 "grid.h" = 0.1
-"grid.extent" = [-1.0, 1.4, -1.0, 1.0]
+"grid.extent" = [-1.0, 2.0, -1.0, 1.0]
 "time.T" = {T!r}
 "method.fd.velocity_lag" = 20
 "output.fields" = false
@@ -101,7 +101,7 @@ def rows(out: Path) -> list[dict[str, str]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=1, help="repeat the five measurements, interleaved")
-    ap.add_argument("--T", type=float, default=0.04, help="end time of each point (0.04: 400 FD steps)")
+    ap.add_argument("--T", type=float, default=0.2, help="end time of each point (0.2: 2000 FD steps)")
     ap.add_argument("--out", type=Path, default=Path("/tmp/bench_sweep"))
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)

@@ -13,23 +13,21 @@
 #    The speed is not monotone in beta: the cell at beta = 1 is small and
 #    fast, the one at beta = 20 large and slower, with a minimum in between.
 # 2. A ``kind = "run"`` sweep of the time-dependent FE solver at a few beta,
-#    each started from a circle with the area of the traveling domain at that
-#    beta: the two axes ``model.beta`` and ``shape.radius`` are zipped, not
-#    crossed (``combine = "zip"``). The grid is a window that follows the
-#    cell (``grid.follow``). Their settled means (``settled_vx``,
-#    ``settled_area``: the last half of the run, columns of results.csv)
-#    should land on the curves of the first sweep.
+#    each started from the paper's circle (radius 0.5, area 0.785: larger than
+#    the traveling domain at beta = 5, smaller at beta = 10 and 20), on a grid
+#    window that follows the cell (``grid.follow``). Their settled means
+#    (``settled_vx``, ``settled_area``: the last half of the run, columns of
+#    results.csv) should land on the curves of the first sweep.
 #
 # Outputs (under ``out_sweep_traveling/``): for each sweep ``results.csv``
 # (one row per point), ``runs/<point>/`` with each point's normal outputs,
 # ``model.beta.png`` (each quantity against beta); and
 # ``speed_area_beta.png``, the figure of docs/sweeps.md.
 #
-# Run time: about 10 minutes on 2 cores (20 traveling domains, three FE runs
-# to t = 2); under a minute with ``CI=1`` (coarse, short).
+# Run time: about 25 minutes on 2 busy cores (20 traveling domains, three FE
+# runs to t = 2); a minute with ``CI=1`` (coarse, short).
 
 # +
-import math
 import os
 from pathlib import Path
 
@@ -73,13 +71,12 @@ trav = {float(r["model.beta"]): r for r in read_results(OUT / "traveling" / "res
 
 # ## Time-dependent runs at a few beta
 #
-# Each starts from the circle of the traveling domain's area at its beta.
+# The base scene is the paper's circle; only beta, the grid window and the
+# end time change.
 
-radii = [math.sqrt(float(trav[b]["area"]) / math.pi) for b in RUN_BETAS]
 runs_file = OUT / "runs.toml"
 runs_file.write_text(f'''base = "{SCENES / 'circle.toml'}"
 kind = "run"
-combine = "zip"
 [set]
 "method.name" = "fe"
 "grid.extent" = [{-WINDOW}, {WINDOW}, {-WINDOW}, {WINDOW}]
@@ -89,7 +86,6 @@ combine = "zip"
 "output.plots" = false
 [axes]
 "model.beta" = {RUN_BETAS!r}
-"shape.radius" = {radii!r}
 ''')
 run_sweep(runs_file, OUT / "runs", workers=WORKERS)
 runs = read_results(OUT / "runs" / "results.csv")
@@ -125,18 +121,17 @@ for ax, q, label in ((axes[0, 0], "k", "speed k"), (axes[0, 1], "area", "area"))
     ax.set_ylabel(label)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-for r in runs:
+for r in runs:  # the approach to the traveling domain: relative deviations from its k and area
     b = float(r["model.beta"])
     d = read_diagnostics(OUT / "runs" / "runs" / r["point"] / "diagnostics.csv")
-    (line,) = axes[1, 0].plot(d["t"], d["vx"], label=f"beta = {b:g}")
-    axes[1, 0].axhline(float(trav[b]["k"]), color=line.get_color(), ls="--", lw=1)
-    axes[1, 1].plot(d["t"], d["area"], color=line.get_color(), label=f"beta = {b:g}")
-    axes[1, 1].axhline(float(trav[b]["area"]), color=line.get_color(), ls="--", lw=1)
-for ax, name in ((axes[1, 0], "vx"), (axes[1, 1], "area")):
+    axes[1, 0].plot(d["t"], d["vx"] / float(trav[b]["k"]) - 1.0, label=f"beta = {b:g}")
+    axes[1, 1].plot(d["t"], d["area"] / float(trav[b]["area"]) - 1.0, label=f"beta = {b:g}")
+for ax, name in ((axes[1, 0], "vx / k - 1"), (axes[1, 1], "area / area(traveling) - 1")):
+    ax.axhline(0.0, color="k", lw=1)
     ax.set_xlabel("t")
     ax.set_ylabel(name)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, title="dashed: traveling domain", title_fontsize=8)
+    ax.legend(fontsize=8, title="FE from the circle r = 0.5", title_fontsize=8)
 fig.suptitle("traveling domain against beta, and time-dependent runs settling onto it")
 fig.savefig(OUT / "speed_area_beta.png", dpi=110)
 print(f"figure: {OUT}/speed_area_beta.png; tables: {OUT}/traveling/results.csv, {OUT}/runs/results.csv")

@@ -237,11 +237,11 @@ def build_parser() -> argparse.ArgumentParser:
                        formatter_class=fmt, description="Run every point of SWEEP.toml (base scene, [set], "
                        "[axes]) as its own process; rows in DIR/results.csv as points finish; rerunning skips "
                        "finished points and resumes stopped ones. Exit 3 when a point did not finish ok.")
-    w.add_argument("sweep", help="sweep TOML file (see docs/sweeps.md)")
-    w.add_argument("--out", required=True, help="output folder (DIR/runs/<point>/, DIR/results.csv, DIR/*.png)")
+    w.add_argument("sweep", metavar="SWEEP.toml", help="sweep TOML file (see docs/sweeps.md)")
+    w.add_argument("--out", required=True, metavar="DIR", help="output folder (DIR/runs/<point>/, DIR/results.csv, DIR/*.png)")
     w.add_argument("--engine", choices=["local", "mpi"], default="local",
                    help="'local': processes on this host; 'mpi': the ranks of mpirun/srun (rank 0 writes)")
-    w.add_argument("--workers", type=int, default=None,
+    w.add_argument("--workers", type=int, default=None, metavar="N",
                    help="points at once: on this host (local; default: the cores) or per rank (mpi; default 1)")
     w.set_defaults(func=cmd_sweep)
     return p

@@ -88,7 +88,7 @@ class Slots:
 
     def __init__(self, n: int):
         self.n = max(1, int(n))
-        self.running: dict[subprocess.Popen, PointTask] = {}
+        self.running: dict[subprocess.Popen, tuple[PointTask, float]] = {}
         self._env = _child_env()
 
     def free(self) -> int:
@@ -101,17 +101,20 @@ class Slots:
             cmd = [sys.executable, "-m", "fem_cell.sweep.point", str(run_dir)] + (["--resume"] if task.resume else [])
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                     env=self._env)
-        self.running[proc] = task
+        self.running[proc] = (task, time.perf_counter())
 
     def poll(self) -> list[Result]:
         """Results of the points that finished since the last call."""
         done = []
-        for proc, task in list(self.running.items()):
+        for proc, (task, t0) in list(self.running.items()):
             rc = proc.poll()
             if rc is None:
                 continue
             del self.running[proc]
-            done.append(_read_result(task, rc))
+            res = _read_result(task, rc)
+            res["wall_time_s"] = time.perf_counter() - t0  # the whole process: start-up and imports included
+            _write_result(task, res)  # what a rerun reads back for this point's row
+            done.append(res)
         return done
 
     def interrupt(self, timeout: float = 60.0) -> list[Result]:
@@ -127,6 +130,13 @@ class Slots:
                 proc.kill()
                 proc.wait()
         return self.poll()
+
+
+def _write_result(task: PointTask, res: Result) -> None:
+    path = Path(task.run_dir) / "result.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(res, indent=2) + "\n")
+    os.replace(tmp, path)
 
 
 def _read_result(task: PointTask, returncode: int) -> Result:

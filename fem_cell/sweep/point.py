@@ -9,7 +9,8 @@ another, and a point that crashes takes only itself down.
 writes the normal outputs of its kind into ``RUN_DIR`` and, last,
 ``RUN_DIR/result.json``: ``status`` (``ok``, ``failed``: the solver
 stopped, e.g. a blow-up; ``interrupted``; ``error``: anything else),
-``message``, ``wall_time_s`` and the values of its row of results.csv.
+``message``, ``wall_time_s`` (from this module's start; the engine
+replaces it by the whole process's, start-up included) and the values of its row of results.csv.
 SIGTERM (a batch system's time limit) and the death of the parent process
 stop the point like Ctrl-C: the run writes its summary and checkpoint,
 from which the next sweep resumes.
