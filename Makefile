@@ -1,13 +1,16 @@
 # fem_cell: the two commands of the README, and a few helpers.
 #   make demo   -- the circle scene, default method; writes out_demo/, its PNGs and crawl.gif
 #   make test   -- the test suite (the default tier, < 10 min on 2 cores)
+# and the other DOLFINx versions:
+#   make test-dolfinx-current -- the default tier on DOLFINx 0.11 (PyPI wheel, Python >= 3.12 venv)
+#   make test-debian13        -- the FE tier on Debian 13's DOLFINx 0.9, in a debootstrap chroot (root)
 # Each first runs .ci/setup.sh, which installs whatever is missing and is a
 # no-op (a second or two) when everything is in place.
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-slow bench studies clean
+.PHONY: setup demo test test-slow test-dolfinx-current test-debian13 bench bench-versions studies clean
 
 setup:
 	@bash .ci/setup.sh
@@ -24,6 +27,19 @@ test: setup
 test-slow: setup
 	$(BIN)/python -m pytest -m slow $(PYTEST_ARGS)
 
+# DOLFINx 0.11 from the PyPI wheel, fem_cell installed (not editable) into a Python >= 3.12 venv; pytest
+# runs from its script so that the installed package, not this tree, is imported.
+VENV_CURRENT ?= .venv-dolfinx-current
+export VENV_CURRENT
+test-dolfinx-current:
+	@bash .ci/setup_current.sh
+	@$(VENV_CURRENT)/bin/python -c "import fem_cell.fe.dolfinx_compat as c, fem_cell; print('test-dolfinx-current: DOLFINx', c.dolfinx.__version__, 'fem_cell from', fem_cell.__file__)"
+	$(VENV_CURRENT)/bin/pytest $(PYTEST_ARGS)
+
+# Debian 13's python3-dolfinx 0.9 in a trixie chroot (needs root; about 1.5 GB in /var/tmp/fem_cell-debian13).
+test-debian13:
+	@bash .ci/debian13.sh
+
 bench: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
@@ -35,6 +51,10 @@ studies: setup
 	    t0=$$(date +%s); $(BIN)/fem-cell study $$s $(STUDY_SCENE) --out docs/studies/$$s || exit 1; \
 	    echo "   $$s: $$(( $$(date +%s) - t0 )) s"; \
 	done
+
+# The circle scene to T = 0.1 on every installed DOLFINx (this venv, $(VENV_CURRENT), the trixie chroot).
+bench-versions: setup
+	$(BIN)/python benchmarks/versions.py
 
 clean:
 	rm -rf build out_* .pytest_cache

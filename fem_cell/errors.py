@@ -15,6 +15,12 @@ class SceneError(FemCellError):
     exit_code = 2
 
 
+class DependencyError(FemCellError):
+    """A required library is missing or of a version fem_cell does not support. Exit code 2."""
+
+    exit_code = 2
+
+
 class SolverFailure(FemCellError):
     """A run stopped: blow-up, Newton failure, topology change, cell left the grid.
 

@@ -114,19 +114,25 @@ def versions() -> dict[str, str]:
         mod = sys.modules.get(name)
         if mod is None and name == "dolfinx":
             # report DOLFINx even when the run did not need it, from its package metadata: importing it
-            # (with PETSc) would cost a run that does not use it more than a second
+            # (with PETSc) would cost a run that does not use it more than a second. The PyPI wheel
+            # dolfinx-solver-* carries DOLFINx's version as its own.
             import importlib.metadata
 
-            try:
-                out[name] = importlib.metadata.version("fenics-dolfinx")
-                continue
-            except importlib.metadata.PackageNotFoundError:
+            for dist in ("fenics-dolfinx", "dolfinx-solver-real", "dolfinx-solver-complex"):
                 try:
-                    import importlib
+                    out[name] = importlib.metadata.version(dist)
+                    break
+                except importlib.metadata.PackageNotFoundError:
+                    continue
+            else:
+                try:  # imported in the order its installation needs
+                    from .fe.dolfinx_compat import import_dolfinx
 
-                    mod = importlib.import_module(name)
-                except Exception:  # pragma: no cover - dolfinx missing
+                    mod = import_dolfinx()
+                except Exception:  # pragma: no cover - dolfinx missing or unsupported
                     mod = None
+            if name in out:
+                continue
         if mod is not None:
             out[name] = str(getattr(mod, "__version__", "?"))
     return out

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from fem_cell.fe import dolfinx_compat as compat
 from fem_cell.fe.exact import circle
 from fem_cell.fe.verify import observed_rate
 from fem_cell.fe.meshing import mesh_polygon, resample_polygon
@@ -98,7 +99,7 @@ def test_mesh_curved_area_converges_at_fourth_order():
 def test_mesh_size_and_quality():
     cm = mesh_polygon(circle(0.5), 0.05)
     x = cm.mesh.geometry.x[:, :2]
-    cells = cm.mesh.geometry.dofmap.array.reshape(-1, 3)
+    cells = compat.geometry_dofmap(cm.mesh)
     e = [np.linalg.norm(x[cells[:, i]] - x[cells[:, (i + 1) % 3]], axis=1) for i in range(3)]
     edges = np.concatenate(e)
     assert 0.035 < np.median(edges) < 0.065

@@ -21,8 +21,9 @@ and around them:
 
 from __future__ import annotations
 
-# First: the adapter imports VTK (pyvista) before DOLFINx, which every FE module below imports; the other
-# order makes VTK abort in std::regex (scalar bars) once both are loaded.
+# First: the adapter imports DOLFINx in the order its installation needs (dolfinx_solver first for the PyPI
+# wheel; VTK (pyvista) before DOLFINx, which every FE module below imports: the other order makes VTK abort
+# in std::regex (scalar bars) once both are loaded).
 from . import dolfinx_compat  # noqa: F401, I001
 from ..scene import Scene
 from .stepper import FEStepper, load_stepper

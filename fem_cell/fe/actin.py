@@ -170,7 +170,6 @@ class ActinSolver:
     def _make_forms(self) -> None:
         V, msh, p = self.V, self.cell_mesh.mesh, self.params
         b, b1, b2 = self.b, self.b1, self.b2
-        tag = f"actin-p{self.degree}"
         cmap = str(msh.ufl_domain().ufl_coordinate_element())  # the kernels depend on the geometry's degree
         layouts = self._layouts.get(cmap) if compat.CAN_REBIND else None
         if layouts is None:
@@ -182,16 +181,15 @@ class ActinSolver:
                  + f * b * ufl.inner(ufl.grad(b), ufl.grad(v))
                  - self.k * b.dx(0) * v + gamma * b * v) * ufl.dx
             J = ufl.derivative(F, b, du)
-            forms = {"F": compat.form(F, tag + "-F"), "J": compat.form(J, tag + "-J"),
-                     "M": compat.form(b * ufl.dx, tag + "-M"),
-                     "A": compat.form(c(1.0) * ufl.dx(domain=msh), tag + "-A"),
-                     "ds": compat.form(v * ufl.ds, tag + "-ds")}
+            forms = {"F": compat.form(F), "J": compat.form(J), "M": compat.form(b * ufl.dx),
+                     "A": compat.form(c(1.0) * ufl.dx(domain=msh)), "ds": compat.form(v * ufl.ds)}
             if compat.CAN_REBIND:
                 # Later meshes get these kernels without building UFL again (a third of set_mesh): keep which
                 # of b, b1, b2 each form takes, in its order, and the constants (their values are set per
                 # solve; the C++ constants do not belong to a mesh)
                 role = {id(b): "b", id(b1): "b1", id(b2): "b2"}
-                self._layouts = {cmap: {k: (fm, [role[id(u)] for u in fm._rebind[4]], list(fm._rebind[5]))
+                self._layouts = {cmap: {k: (fm, [role[id(u)] for u in compat.form_coefficients(fm)],
+                                            list(compat.form_constants(fm)))
                                         for k, fm in forms.items()}}
         else:
             funcs = {"b": b, "b1": b1, "b2": b2}
@@ -217,7 +215,7 @@ class ActinSolver:
         layouts = self._layouts.get(str(self.cell_mesh.mesh.ufl_domain().ufl_coordinate_element()))
         if layouts is not None and u.function_space is self.V:
             return float(fem.assemble_scalar(compat.rebind(layouts["M"][0], [], [u], [], self.cell_mesh.mesh)))
-        return float(fem.assemble_scalar(compat.form(u * ufl.dx, f"actin-p{self.degree}-M")))
+        return float(fem.assemble_scalar(compat.form(u * ufl.dx)))
 
     @property
     def area(self) -> float:

@@ -1,41 +1,60 @@
-"""The one adapter to DOLFINx's changing Python API.
+"""The one adapter to DOLFINx's Python API: 0.5.2 (Debian 12), 0.9 (Debian 13), 0.10 and 0.11.
 
-Every DOLFINx call whose name or signature differs between 0.5 (Debian 12)
-and 0.9+ lives here, so that a newer DOLFINx is a change in this file only:
-function-space creation (``FunctionSpace`` / ``functionspace``), the
-coordinate element of a mesh built from arrays (``ufl.VectorElement`` /
-``basix.ufl.element``), bounding-box trees and collisions (``BoundingBoxTree``
-/ ``bb_tree``), the VTK topology for pyvista (``create_vtk_mesh`` /
-``vtk_mesh``), form compilation (``jit_params`` / ``jit_options``) and the
-PETSc assembly helpers. The rest of the package imports DOLFINx names that
-are stable (``fem.Function``, ``fem.Constant``, ``ufl``) directly, or goes
-through here.
+Every DOLFINx call whose name or signature differs between those versions
+lives here, so that the rest of fem_cell reads the same on all of them. The
+differences handled (``../shared/spec/dolfinx_versions.md`` has the list):
 
-Forms are compiled once: :func:`form` passes the project's JIT cache
-folder, and ``dolfinx.fem.form`` on a new mesh with the same elements finds
-the compiled module by the UFL signature (measured on this machine: about
-0.3-1 ms per form on a new mesh, against 170-370 ms for the first
-compilation; see ``docs/fe_solver.md``).
+* the import itself: the PyPI wheel ``dolfinx-solver-real`` needs
+  ``import dolfinx_solver`` first; VTK (pyvista) must be loaded before
+  DOLFINx; a version outside 0.5.2-0.11 is refused in one line;
+* mesh from arrays (``create_mesh``'s arguments, the coordinate element:
+  ``ufl.VectorElement`` / ``basix.ufl.element``), function spaces,
+  element degree, geometry and space dofmaps;
+* forms, compiled once per process and found again by the UFL signature
+  of the form (0.9+: ``fem.compile_form`` / ``fem.create_form``);
+* interpolation between non-matching meshes (0.9+:
+  ``fem.create_interpolation_data`` / ``Function.interpolate_nonmatching``;
+  0.5.2: point location and ``Function.eval``), with fem_cell's rule that
+  points outside the old mesh take a given value;
+* point location and evaluation, PETSc vectors and assembly, the VTK
+  topology for pyvista, and the file writers.
+
+Private DOLFINx names appear only in the branch of the one version that has
+no public route, with that version in a comment.
 """
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import importlib.util
 import logging
-from typing import Any
+import re
+from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .. import _runtime
+from ..errors import DependencyError
 
 __all__ = [
-    "import_dolfinx",
+    "SUPPORTED",
     "DOLFINX_VERSION",
-    "jit_params",
+    "check_version",
+    "import_dolfinx",
+    "jit_options",
     "form",
+    "form_coefficients",
+    "form_constants",
     "rebind",
+    "CAN_REBIND",
     "function_space",
+    "element_degree",
+    "cell_dofs",
+    "geometry_degree",
+    "geometry_dofmap",
     "mesh_from_arrays",
     "gmsh_triangle_perm",
     "exterior_facets",
@@ -44,6 +63,7 @@ __all__ = [
     "bb_tree",
     "locate_cells",
     "eval_function",
+    "interpolate_nonmatching",
     "vtk_mesh",
     "write_vtk",
     "create_matrix",
@@ -51,40 +71,87 @@ __all__ = [
     "assemble_matrix",
     "assemble_vector",
     "set_bc",
-    "nonlinear_problem",
-    "newton_solver",
+    "xdmf_file",
+    "vtk_file",
+    "vtx_writer",
+    "HAS_VTX",
 ]
 
 log = logging.getLogger(__name__)
+
+#: The DOLFINx releases fem_cell runs on, ``(major, minor)``; 0.5 means 0.5.2 or later 0.5.x.
+SUPPORTED = ((0, 5), (0, 9), (0, 10), (0, 11))
+_SUPPORTED_TEXT = "0.5.2-0.11"
+
+
+def _parse_version(version: str) -> tuple[int, int, int]:
+    m = re.match(r"(\d+)\.(\d+)(?:\.(\d+))?", version)
+    if m is None:
+        raise DependencyError(f"DOLFINx {version!r} found (not a version number); fem_cell supports "
+                              f"{_SUPPORTED_TEXT}")
+    return int(m[1]), int(m[2]), int(m[3] or 0)
+
+
+def check_version(version: str) -> tuple[int, int]:
+    """``(major, minor)`` of a supported DOLFINx version string, else :class:`DependencyError`.
+
+    Raises
+    ------
+    DependencyError
+        ``"DOLFINx X found; fem_cell supports 0.5.2-0.11"`` (exit code 2 in the CLI).
+    """
+    v = _parse_version(version)
+    if v < (0, 5, 2) or v[:2] > SUPPORTED[-1]:
+        raise DependencyError(f"DOLFINx {version} found; fem_cell supports {_SUPPORTED_TEXT}")
+    if v[:2] not in SUPPORTED:
+        raise DependencyError(f"DOLFINx {version} found; fem_cell supports {_SUPPORTED_TEXT} "
+                              "(0.5.2, 0.9, 0.10 and 0.11; not 0.6-0.8)")
+    return v[:2]
+
 
 _dolfinx = None
 
 
 def import_dolfinx(pyvista: bool | None = None):
-    """Import and return the ``dolfinx`` module, VTK first when wanted.
+    """Import and return the ``dolfinx`` module, in the order the installations need.
+
+    * ``dolfinx_solver`` first when it is installed (the PyPI wheel: it loads
+      ``mpi4py.MPI`` before any binding and refuses a second petsc4py);
+    * pyvista (VTK) before DOLFINx: the other order made every pyvista render
+      abort (``std::bad_alloc`` in ``std::regex``);
+    * the version is checked before any submodule is imported.
 
     Parameters
     ----------
     pyvista : bool, optional
-        Import pyvista (and so VTK) before DOLFINx. ``None`` (default): do
-        it when pyvista is installed. Importing DOLFINx before VTK made
-        every pyvista render abort (``std::bad_alloc`` in ``std::regex``).
+        Import pyvista first. ``None`` (default): when pyvista is installed.
+
+    Raises
+    ------
+    DependencyError
+        DOLFINx is missing, or its version is not supported.
     """
     global _dolfinx
-    if _dolfinx is None:
-        if pyvista is None:
-            pyvista = importlib.util.find_spec("pyvista") is not None
-        if pyvista:
-            try:
-                import pyvista as _pv  # noqa: F401
-            except ImportError:  # pragma: no cover - optional
-                log.debug("pyvista not importable; DOLFINx imported without it")
+    if _dolfinx is not None:
+        return _dolfinx
+    if importlib.util.find_spec("dolfinx_solver") is not None:
+        importlib.import_module("dolfinx_solver")
+    if pyvista is None:
+        pyvista = importlib.util.find_spec("pyvista") is not None
+    if pyvista:
+        try:
+            import pyvista as _pv  # noqa: F401
+        except ImportError:  # pragma: no cover - a broken optional install
+            log.debug("pyvista not importable; DOLFINx imported without it")
+    try:
         import dolfinx
-        import dolfinx.fem.petsc  # noqa: F401
-        import dolfinx.geometry  # noqa: F401
-        import dolfinx.mesh  # noqa: F401
-
-        _dolfinx = dolfinx
+    except ImportError as exc:
+        raise DependencyError(f"DOLFINx not found ({exc}); fem_cell supports {_SUPPORTED_TEXT}") from exc
+    check_version(dolfinx.__version__)
+    for sub in ("dolfinx.fem", "dolfinx.fem.petsc", "dolfinx.geometry", "dolfinx.mesh", "dolfinx.io",
+                "dolfinx.plot"):
+        importlib.import_module(sub)
+    _dolfinx = dolfinx
     return _dolfinx
 
 
@@ -96,134 +163,228 @@ from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
 
 #: ``(major, minor)`` of the installed DOLFINx.
-DOLFINX_VERSION = tuple(int(p) for p in dolfinx.__version__.split(".")[:2])
-_NEW = DOLFINX_VERSION >= (0, 7)
+DOLFINX_VERSION = check_version(dolfinx.__version__)
+_V052 = DOLFINX_VERSION == (0, 5)  # the old API: no basix.ufl, no compile_form/create_form
+
+if not _V052:
+    import basix.ufl
 
 
-def jit_params() -> dict[str, Any]:
-    """JIT options with the project's cache folder."""
+# -- quiet JIT ---------------------------------------------------------------
+class _BuildLogFilter(logging.Filter):
+    """Turns the C compiler's log lines (distutils, on the root logger) into DEBUG records of ``log``."""
+
+    def __init__(self, show: bool):
+        super().__init__()
+        self.show = show
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno >= logging.WARNING:
+            return True
+        if self.show:
+            log.debug("build: %s", record.getMessage())
+        return False
+
+
+@contextlib.contextmanager
+def _quiet_build():
+    """Keep the form compiler's build log (INFO lines of cffi/distutils on the root logger) at DEBUG.
+
+    cffi sets the root logger's threshold to 0 while it compiles, so every
+    ``x86_64-linux-gnu-gcc ...`` line would reach the user's console; the
+    filter drops them unless DEBUG was enabled before the build started.
+    """
+    flt = _BuildLogFilter(log.isEnabledFor(logging.DEBUG))
+    root = logging.getLogger()
+    root.addFilter(flt)
+    try:
+        yield
+    finally:
+        root.removeFilter(flt)
+
+
+def jit_options() -> dict[str, Any]:
+    """JIT options: the project's cache folder."""
     return {"cache_dir": str(_runtime.cache_dir())}
 
 
-#: (name, structure) -> (ufcx form, cffi module, code) of forms compiled in this process.
-_COMPILED: dict[str, tuple] = {}
+# -- forms -------------------------------------------------------------------
+#: UFL signature -> the form compiled once in this process.
+_COMPILED: dict[str, Any] = {}
 
 
-def form(ufl_form: Any, name: str | None = None):
-    """Compile (or fetch from the JIT cache) a UFL form into a DOLFINx form.
+def _form_mesh(ufl_form: Any):
+    """The DOLFINx mesh a UFL form integrates over (from its arguments or coefficients)."""
+    for obj in list(ufl_form.arguments()) + list(ufl_form.coefficients()):
+        V = obj.ufl_function_space()
+        if hasattr(V, "mesh"):
+            return V.mesh
+    domain = ufl_form.ufl_domain()
+    if _V052:
+        return domain.ufl_cargo()
+    # No argument or coefficient (a measure on the mesh only): the domain's cargo is the C++ mesh on 0.9+.
+    return dolfinx.mesh.Mesh(domain.ufl_cargo(), domain)
+
+
+def form(ufl_form: Any):
+    """A DOLFINx form of ``ufl_form``, its kernels compiled once per process.
+
+    The compiled form is kept under the UFL signature of ``ufl_form`` (which
+    names its structure, elements and integrals, not its data), so the same
+    expression on a new mesh only binds the new spaces, coefficients and
+    constants to the kernels: on 0.9+ through ``fem.create_form`` of a
+    ``fem.compile_form``; on 0.5.2, which has neither, through the form class
+    that 0.5.2's own ``fem.form`` builds. :func:`rebind` does the same without
+    UFL (not even the signature) for a form made here.
 
     Parameters
     ----------
     ufl_form : ufl.Form
-    name : str, optional
-        A name for forms rebuilt on every new mesh. The first call compiles
-        it; later calls with the same name wrap the same compiled kernels
-        around the new mesh's spaces and coefficients without hashing the
-        UFL form again (``dolfinx.fem.form`` computes the UFL signature and
-        looks the module up on disk on every call: about 1 ms per form,
-        against 0.1 ms here). The kernels are kept per name and structure
-        (coordinate element, elements of the arguments and coefficients,
-        number of constants, integral types); a name must always denote the
-        same expression.
+        A form on one mesh, without subdomain data (``dx``, ``ds`` over all).
     """
-    if name is None or _NEW:  # pragma: no cover - DOLFINx >= 0.7 has fem.compile_form/create_form
-        if _NEW:
-            return fem.form(ufl_form, jit_options=jit_params())
-        return fem.form(ufl_form, jit_params=jit_params())
-    coeffs = ufl_form.coefficients()
-    consts = ufl_form.constants()
-    args = ufl_form.arguments()
-    sd = ufl_form.subdomain_data()
-    (domain,) = list(sd.keys())
-    key = (str(domain.ufl_coordinate_element()), tuple(str(a.ufl_element()) for a in args),
-           tuple(str(c.ufl_element()) for c in coeffs), len(consts),
-           tuple(sorted(i.integral_type() for i in ufl_form.integrals())))
-    entry = _COMPILED.get((name, key))
-    if entry is None:
-        mesh = domain.ufl_cargo()
-        ufcx_form, module, code = dolfinx.jit.ffcx_jit(mesh.comm, ufl_form,
-                                                       form_compiler_params={"scalar_type": "double"},
-                                                       jit_params=jit_params())
-        entry = _COMPILED[(name, key)] = (ufcx_form, module, code)
-        log.debug("compiled form %r for %s", name, key)
-    ufcx_form, module, code = entry
-    mesh = domain.ufl_cargo()
-    V = [a.ufl_function_space()._cpp_object for a in args]
-    cpp_coeffs = [coeffs[ufcx_form.original_coefficient_position[i]]._cpp_object
-                  for i in range(ufcx_form.num_coefficients)]
-    cpp_consts = [c._cpp_object for c in consts]
-    (subdomains,) = list(sd.values())
-    IT = dolfinx.cpp.fem.IntegralType
-    subs = {IT.cell: subdomains.get("cell"), IT.exterior_facet: subdomains.get("exterior_facet"),
-            IT.interior_facet: subdomains.get("interior_facet"), IT.vertex: subdomains.get("vertex")}
-    out = _FormClass(ufcx_form, V, cpp_coeffs, cpp_consts, subs, mesh, module.ffi, code)
-    # what rebind() needs: the kernels and the order in which they take coefficients and constants
-    out._rebind = (ufcx_form, module.ffi, code, all(v is None for v in subs.values()),
-                   tuple(coeffs[ufcx_form.original_coefficient_position[i]] for i in range(ufcx_form.num_coefficients)),
-                   tuple(consts))
+    if any(i.subdomain_data() is not None for i in ufl_form.integrals()):
+        raise ValueError("dolfinx_compat.form: forms with subdomain data are not supported")
+    key = ufl_form.signature()
+    compiled = _COMPILED.get(key)
+    if compiled is None:
+        with _quiet_build():
+            if _V052:
+                # 0.5.2: no compile_form; its fem.form compiles through this same call
+                compiled = dolfinx.jit.ffcx_jit(MPI.COMM_SELF, ufl_form,
+                                                form_compiler_params={"scalar_type": "double"},
+                                                jit_params=jit_options())
+            else:
+                compiled = fem.compile_form(MPI.COMM_SELF, ufl_form,
+                                            form_compiler_options={"scalar_type": PETSc.ScalarType},
+                                            jit_options=jit_options())
+        _COMPILED[key] = compiled
+        log.debug("compiled form %s", key[:12])
+    coeffs, consts = tuple(ufl_form.coefficients()), tuple(ufl_form.constants())
+    spaces = [a.ufl_function_space() for a in ufl_form.arguments()]
+    out = _bind(compiled, spaces, coeffs, consts, _form_mesh(ufl_form))
+    out._fem_cell_layout = (compiled, coeffs, consts)
     return out
 
 
-#: Whether :func:`rebind` is available (DOLFINx 0.5/0.6).
-CAN_REBIND = not _NEW
+def form_coefficients(fm: Any) -> tuple:
+    """The coefficients a form from :func:`form` was made with, in the order :func:`rebind` takes them."""
+    return fm._fem_cell_layout[1]
 
 
-def rebind(template: Any, spaces: list, coefficients: list, constants: list, mesh: Any):
-    """The compiled form ``template`` (from :func:`form`) on other spaces, coefficients and constants.
+def form_constants(fm: Any) -> tuple:
+    """The constants a form from :func:`form` was made with, in the order :func:`rebind` takes them."""
+    return fm._fem_cell_layout[2]
 
-    No UFL at all: the coefficients and constants are given in the order of ``template``'s own
-    (``template._rebind[4]`` and ``[5]`` list the objects it was built with), the argument spaces in
-    argument order. For forms without subdomain data (plain ``dx``, ``ds``).
+
+def rebind(template: Any, spaces: list, coefficients: Sequence[Any], constants: Sequence[Any], mesh: Any):
+    """The compiled kernels of ``template`` (a form from :func:`form`) on other spaces and data.
+
+    No UFL at all: ``coefficients`` and ``constants`` correspond one to one to
+    :func:`form_coefficients` / :func:`form_constants` of ``template``, the
+    argument ``spaces`` are in argument order, ``mesh`` is the mesh they live on.
     """
-    ufcx_form, ffi, code, plain = template._rebind[:4]
-    if not plain:
-        raise ValueError("rebind: the form has subdomain data")
-    IT = dolfinx.cpp.fem.IntegralType
-    subs = {IT.cell: None, IT.exterior_facet: None, IT.interior_facet: None, IT.vertex: None}
-    return _FormClass(ufcx_form, [V._cpp_object for V in spaces], [c._cpp_object for c in coefficients],
-                      [c._cpp_object for c in constants], subs, getattr(mesh, "_mesh", mesh), ffi, code)
+    return _bind(template._fem_cell_layout[0], list(spaces), tuple(coefficients), tuple(constants), mesh)
 
 
-_FormClass = type("Form", (fem.forms.FormMetaClass, dolfinx.cpp.fem.Form_float64), {}) if not _NEW else None
+#: :func:`rebind` works on every supported version.
+CAN_REBIND = True
 
 
-#: (family, degree, cell) -> (ufl element, ufcx element, ufcx dofmap, cffi module)
+def _bind(compiled: Any, spaces: list, coeffs: tuple, consts: tuple, mesh: Any):
+    """A form of the compiled kernels on these spaces, coefficients and constants (UFL's canonical order)."""
+    if _V052:
+        return _bind_052(compiled, spaces, coeffs, consts, mesh)
+    # Equal signatures: the coefficients and constants correspond in their canonical (count) order.
+    cmap = dict(zip(compiled.ufl_form.coefficients(), coeffs))
+    kmap = dict(zip(compiled.ufl_form.constants(), consts))
+    return fem.create_form(compiled, spaces, mesh, {}, cmap, kmap)
+
+
+if _V052:
+    # DOLFINx 0.5.2 has no compile_form/create_form, and its public fem.form hashes the UFL form and looks
+    # the module up on disk on every call (benchmarks/bench_forms.py measures both). The kernels compiled
+    # once are bound to a new mesh's objects with the class 0.5.2's fem.form itself instantiates.
+    _Form052 = type("Form", (fem.forms.FormMetaClass, dolfinx.cpp.fem.Form_float64), {})
+
+    def _bind_052(compiled: Any, spaces: list, coeffs: tuple, consts: tuple, mesh: Any):
+        ufcx_form, module, code = compiled
+        cpp_coeffs = [coeffs[ufcx_form.original_coefficient_position[i]]._cpp_object
+                      for i in range(ufcx_form.num_coefficients)]
+        IT = dolfinx.cpp.fem.IntegralType
+        subs = {IT.cell: None, IT.exterior_facet: None, IT.interior_facet: None, IT.vertex: None}
+        return _Form052(ufcx_form, [V._cpp_object for V in spaces], cpp_coeffs, [c._cpp_object for c in consts],
+                        subs, getattr(mesh, "_mesh", mesh), module.ffi, code)
+
+
+# -- spaces and meshes -------------------------------------------------------
+#: (family, degree, cell) -> (ufl element, ufcx element, ufcx dofmap, cffi module); 0.5.2 only.
 _ELEMENTS: dict[tuple, tuple] = {}
 
 
 def function_space(mesh: Any, family: str = "Lagrange", degree: int = 1):
-    """Scalar Lagrange (or ``family``) space of ``degree`` on ``mesh``.
-
-    The element is compiled once per process; a space on a new mesh then
-    only builds the dofmap (``FunctionSpace`` would look the element up in
-    the JIT cache again, about 2.5 ms).
-    """
-    if _NEW:  # pragma: no cover
+    """Scalar Lagrange (or ``family``) space of ``degree`` on ``mesh``."""
+    if not _V052:
         return fem.functionspace(mesh, (family, degree))
+    # DOLFINx 0.5.2: the element is compiled by FFCx, and fem.FunctionSpace looks it up in the JIT cache on
+    # every call (benchmarks/bench_forms.py); the element compiled once builds the dofmap of a new mesh.
     cell = mesh.ufl_cell()
     key = (family, int(degree), str(cell))
     entry = _ELEMENTS.get(key)
     if entry is None:
         ufl_element = ufl.FiniteElement(family, cell, degree)
-        (ufcx_element, ufcx_dofmap), module, _ = dolfinx.jit.ffcx_jit(mesh.comm, ufl_element,
-                                                                      jit_params=jit_params())
+        with _quiet_build():
+            (ufcx_element, ufcx_dofmap), module, _ = dolfinx.jit.ffcx_jit(mesh.comm, ufl_element,
+                                                                          jit_params=jit_options())
         entry = _ELEMENTS[key] = (ufl_element, ufcx_element, ufcx_dofmap, module)
     ufl_element, ufcx_element, ufcx_dofmap, module = entry
     ffi, cpp = module.ffi, dolfinx.cpp
     cpp_element = cpp.fem.FiniteElement(ffi.cast("uintptr_t", ffi.addressof(ufcx_element)))
-    cpp_mesh = getattr(mesh, "_mesh", mesh)
     dofmap = cpp.fem.create_dofmap(mesh.comm, ffi.cast("uintptr_t", ffi.addressof(ufcx_dofmap)), mesh.topology,
                                    cpp_element)
-    cppV = cpp.fem.FunctionSpace(cpp_mesh, cpp_element, dofmap)
+    cppV = cpp.fem.FunctionSpace(getattr(mesh, "_mesh", mesh), cpp_element, dofmap)
     return fem.FunctionSpace(mesh, ufl_element, cppV=cppV)
 
 
-def _coordinate_domain(degree: int):
-    if _NEW:  # pragma: no cover
-        import basix.ufl
+def element_degree(V: Any) -> int:
+    """Polynomial degree of the (scalar) element of ``V``."""
+    e = V.ufl_element()
+    return int(e.degree() if _V052 else e.degree)
 
-        return ufl.Mesh(basix.ufl.element("Lagrange", "triangle", degree, shape=(2,)))
-    return ufl.Mesh(ufl.VectorElement("Lagrange", ufl.triangle, degree))
+
+def cell_dofs(V: Any) -> NDArray[np.int32]:
+    """``(num_cells, dofs_per_cell)`` dof indices of ``V``."""
+    dm = V.dofmap.list
+    return np.asarray(dm.array if _V052 else dm).reshape(V.mesh.topology.index_map(V.mesh.topology.dim).size_local,
+                                                       -1)
+
+
+def geometry_degree(mesh: Any) -> int:
+    """Degree of the coordinate element of ``mesh`` (1 straight, 2 curved)."""
+    g = mesh.geometry
+    return int((g.cmaps[0] if DOLFINX_VERSION >= (0, 11) else g.cmap).degree)
+
+
+def geometry_dofmap(mesh: Any) -> NDArray[np.int32]:
+    """``(num_cells, nodes_per_cell)`` geometry node indices of ``mesh``."""
+    g = mesh.geometry
+    if _V052:
+        return g.dofmap.array.reshape(mesh.topology.index_map(mesh.topology.dim).size_local, -1)
+    return g.dofmaps[0] if DOLFINX_VERSION >= (0, 11) else g.dofmap
+
+
+_COORD_ELEMENTS: dict[int, Any] = {}
+
+
+def _coordinate_domain(degree: int):
+    """A new ``ufl.Mesh`` (each DOLFINx mesh keeps its own) with the vector Lagrange coordinate element."""
+    el = _COORD_ELEMENTS.get(degree)
+    if el is None:
+        if _V052:
+            el = ufl.VectorElement("Lagrange", ufl.triangle, degree)
+        else:
+            el = basix.ufl.element("Lagrange", "triangle", degree, shape=(2,))
+        _COORD_ELEMENTS[degree] = el
+    return ufl.Mesh(el)
 
 
 def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: int = 1, comm=MPI.COMM_SELF):
@@ -243,26 +404,32 @@ def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: i
     domain = _coordinate_domain(degree)
     x = np.ascontiguousarray(x[:, :2], dtype=np.float64)
     cells = np.ascontiguousarray(cells, dtype=np.int64)
-    if _NEW:  # pragma: no cover
-        return dolfinx.mesh.create_mesh(comm, cells, x, domain)
-    # 0.5.2's create_mesh first tries the bare array, and its TypeError (whose
-    # message prints both arrays) cost more than the mesh; pass the adjacency list.
-    if comm.size == 1:  # a serial mesh: no dual graph, no graph partitioner, no ghosts
-        return dolfinx.mesh.create_mesh(comm, dolfinx.cpp.graph.AdjacencyList_int64(cells), x, domain,
-                                        ghost_mode=dolfinx.mesh.GhostMode.none, partitioner=_serial_partitioner)
-    return dolfinx.mesh.create_mesh(comm, dolfinx.cpp.graph.AdjacencyList_int64(cells), x, domain)
+    if _V052:
+        # 0.5.2's create_mesh first tries the bare array, and its TypeError (whose message prints both
+        # arrays) cost more than the mesh: pass an adjacency list.
+        adj = dolfinx.graph.create_adjacencylist(cells)
+        if comm.size == 1:  # a serial mesh: no dual graph, no graph partitioner, no ghosts
+            return dolfinx.mesh.create_mesh(comm, adj, x, domain, ghost_mode=dolfinx.mesh.GhostMode.none,
+                                            partitioner=_serial_partitioner_052)
+        return dolfinx.mesh.create_mesh(comm, adj, x, domain)
+    # 0.9+: create_mesh partitions only when comm.size > 1
+    if DOLFINX_VERSION >= (0, 10):
+        return dolfinx.mesh.create_mesh(comm, cells, domain, x)
+    return dolfinx.mesh.create_mesh(comm, cells, x, domain)
 
 
-def _serial_partitioner(comm, nparts, tdim, cells, ghost_mode):
-    """Every cell to rank 0 (0.5.2's default builds the dual graph and calls the graph partitioner first)."""
+def _serial_partitioner_052(comm, nparts, tdim, cells, ghost_mode):
+    """Every cell to rank 0 (DOLFINx 0.5.2's default builds the dual graph and calls the graph partitioner)."""
     return dolfinx.cpp.graph.AdjacencyList_int32(np.zeros(cells.num_nodes, dtype=np.int32))
 
 
 def gmsh_triangle_perm(num_nodes: int) -> NDArray[np.int64]:
     """Permutation from gmsh's triangle node order to DOLFINx's (3 or 6 nodes)."""
-    import dolfinx.io.gmshio
-
-    return np.asarray(dolfinx.io.gmshio.cell_perm_array(dolfinx.mesh.CellType.triangle, num_nodes))
+    if DOLFINX_VERSION >= (0, 10):
+        from dolfinx.io import gmsh as gmshio
+    else:
+        from dolfinx.io import gmshio
+    return np.asarray(gmshio.cell_perm_array(dolfinx.mesh.CellType.triangle, num_nodes))
 
 
 def exterior_facets(mesh: Any) -> NDArray[np.int32]:
@@ -277,21 +444,28 @@ def boundary_dofs(V: Any, facets: NDArray[np.int32]) -> NDArray[np.int32]:
     return fem.locate_dofs_topological(V, V.mesh.topology.dim - 1, facets)
 
 
-def dirichletbc(value: Any, dofs: NDArray[np.int32], V: Any = None):
-    """A Dirichlet condition ``u = value`` at ``dofs``."""
-    if V is None:
-        return fem.dirichletbc(value, dofs)
-    if not _NEW:  # the C++ space directly: 0.5.2 tries the Python one first and catches a (slow) TypeError
+def dirichletbc(value: float, dofs: NDArray[np.int32], V: Any):
+    """A Dirichlet condition ``u = value`` at ``dofs`` of ``V``."""
+    value = PETSc.ScalarType(value)
+    if _V052:
+        # DOLFINx 0.5.2 tries the Python space first and catches the (slow) TypeError: pass the C++ space.
         return fem.dirichletbc(value, dofs, V._cpp_object)
-    return fem.dirichletbc(value, dofs, V)  # pragma: no cover
+    return fem.dirichletbc(value, dofs, V)
 
 
+# -- points and transfer -----------------------------------------------------
 def bb_tree(mesh: Any):
     """Bounding-box tree of the cells of ``mesh``."""
     tdim = mesh.topology.dim
-    if _NEW:  # pragma: no cover
-        return dolfinx.geometry.bb_tree(mesh, tdim)
-    return dolfinx.geometry.BoundingBoxTree(mesh, tdim)
+    if _V052:
+        return dolfinx.geometry.BoundingBoxTree(mesh, tdim)
+    return dolfinx.geometry.bb_tree(mesh, tdim)
+
+
+def _points3(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    pts = np.zeros((len(points), 3))
+    pts[:, : points.shape[1]] = points
+    return pts
 
 
 def locate_cells(mesh: Any, tree: Any, points: NDArray[np.float64]) -> NDArray[np.int32]:
@@ -301,12 +475,11 @@ def locate_cells(mesh: Any, tree: Any, points: NDArray[np.float64]) -> NDArray[n
     ----------
     points : (N, 2) or (N, 3) float array
     """
-    pts = np.zeros((len(points), 3))
-    pts[:, : points.shape[1]] = points
-    if _NEW:  # pragma: no cover
-        cand = dolfinx.geometry.compute_collisions_points(tree, pts)
-    else:
+    pts = _points3(points)
+    if _V052:
         cand = dolfinx.geometry.compute_collisions(tree, pts)
+    else:
+        cand = dolfinx.geometry.compute_collisions_points(tree, pts)
     coll = dolfinx.geometry.compute_colliding_cells(mesh, cand, pts)
     offsets = coll.offsets
     found = offsets[1:] > offsets[:-1]
@@ -317,33 +490,60 @@ def locate_cells(mesh: Any, tree: Any, points: NDArray[np.float64]) -> NDArray[n
 
 def eval_function(u: Any, points: NDArray[np.float64], cells: NDArray[np.int32]) -> NDArray[np.float64]:
     """Values of a scalar function at points inside the given cells (``cells >= 0``)."""
-    pts = np.zeros((len(points), 3))
-    pts[:, : points.shape[1]] = points
-    return u.eval(pts, cells).reshape(-1)
+    return u.eval(_points3(points), cells).reshape(-1)
 
 
-def vtk_mesh(obj: Any):
-    """``(topology, cell_types, x)`` for ``pyvista.UnstructuredGrid`` of a mesh or function space."""
-    if _NEW:  # pragma: no cover
-        return dolfinx.plot.vtk_mesh(obj)
-    import dolfinx.plot
+def interpolate_nonmatching(targets: Sequence[Any], sources: Sequence[Any], outside: float) -> int:
+    """Interpolate functions from one mesh into functions on another; ``outside`` where the old mesh is not.
 
-    return dolfinx.plot.create_vtk_mesh(obj)
+    Parameters
+    ----------
+    targets : sequence of dolfinx.fem.Function
+        On the new mesh, all in one space.
+    sources : sequence of dolfinx.fem.Function
+        On the old mesh (one space), ``sources[i]`` into ``targets[i]``.
+    outside : float
+        The value at the new interpolation points that lie outside the old mesh
+        (fem_cell's rule for a growing cell: ``b = b0`` there).
 
-
-def write_vtk(path: str, u: Any, t: float = 0.0) -> None:
-    """Write function ``u`` on its own mesh at time ``t`` with DOLFINx's ``VTKFile`` (a one-step ``.pvd``).
-
-    ``VTKFile`` writes the mesh of the function (any Lagrange degree, on
-    straight or curved cells) with every step, so a series on changing
-    meshes is one such file per mesh.
+    Returns
+    -------
+    int
+        Number of new dofs outside the old mesh.
     """
-    import dolfinx.io
+    if not targets:
+        return 0
+    V, V0 = targets[0].function_space, sources[0].function_space
+    if _V052:
+        # DOLFINx 0.5.2 has no interpolation between meshes: locate the new dof points, evaluate there.
+        pts = V.tabulate_dof_coordinates()[:, :2]
+        omesh = V0.mesh
+        cells = locate_cells(omesh, bb_tree(omesh), pts)
+        inside = cells >= 0
+        for u, u0 in zip(targets, sources):
+            vals = np.full(len(pts), float(outside))
+            vals[inside] = eval_function(u0, pts[inside], cells[inside])
+            u.x.array[: len(vals)] = vals
+        return int((~inside).sum())
+    tdim = V.mesh.topology.dim
+    cells = np.arange(V.mesh.topology.index_map(tdim).size_local, dtype=np.int32)
+    data = fem.create_interpolation_data(V, V0, cells)
+    extra = {"tol": 1e-12, "maxit": 50} if DOLFINX_VERSION >= (0, 11) else {}
+    # Points outside the old mesh are left at 0: an indicator of the old mesh marks them.
+    one = fem.Function(V0)
+    one.x.array[:] = 1.0
+    ind = fem.Function(V)
+    ind.x.array[:] = 0.0
+    ind.interpolate_nonmatching(one, cells, data, **extra)
+    out = ind.x.array < 0.5
+    for u, u0 in zip(targets, sources):
+        u.x.array[:] = 0.0
+        u.interpolate_nonmatching(u0, cells, data, **extra)
+        u.x.array[out] = outside
+    return int(out[: V.dofmap.index_map.size_local].sum())
 
-    with dolfinx.io.VTKFile(u.function_space.mesh.comm, str(path), "w") as f:
-        f.write_function(u, float(t))
 
-
+# -- PETSc -------------------------------------------------------------------
 def create_matrix(a: Any):
     """PETSc matrix with the sparsity of bilinear form ``a``."""
     return _fem_petsc.create_matrix(a)
@@ -351,6 +551,8 @@ def create_matrix(a: Any):
 
 def create_vector(L: Any):
     """PETSc vector for linear form ``L``."""
+    if DOLFINX_VERSION >= (0, 10):
+        return _fem_petsc.create_vector(L.function_spaces[0])
     return _fem_petsc.create_vector(L)
 
 
@@ -373,21 +575,50 @@ def assemble_vector(b: Any, L: Any) -> Any:
 
 def set_bc(b: Any, bcs: list, x0: Any = None, scale: float = 1.0) -> None:
     """Set ``b[dofs] = scale * (g - x0[dofs])`` for the conditions ``bcs``."""
-    if x0 is None:
-        _fem_petsc.set_bc(b, bcs, scale=scale)
-    else:
-        _fem_petsc.set_bc(b, bcs, x0, scale)
+    _fem_petsc.set_bc(b, bcs, x0, scale)
 
 
-def nonlinear_problem(F: Any, u: Any, bcs: list, J: Any = None):
-    """``dolfinx.fem.petsc.NonlinearProblem`` with the project's JIT cache."""
-    if _NEW:  # pragma: no cover
-        return _fem_petsc.NonlinearProblem(F, u, bcs=bcs, J=J, jit_options=jit_params())
-    return _fem_petsc.NonlinearProblem(F, u, bcs=bcs, J=J, jit_params=jit_params())
+# -- output ------------------------------------------------------------------
+def vtk_mesh(obj: Any):
+    """``(topology, cell_types, x)`` for ``pyvista.UnstructuredGrid`` of a mesh or function space."""
+    if _V052:
+        return dolfinx.plot.create_vtk_mesh(obj)
+    return dolfinx.plot.vtk_mesh(obj)
 
 
-def newton_solver(problem: Any, comm=MPI.COMM_SELF):
-    """``dolfinx.nls.petsc.NewtonSolver`` for ``problem`` on ``comm``."""
-    import dolfinx.nls.petsc
+def write_vtk(path: str, u: Any, t: float = 0.0) -> None:
+    """Write function ``u`` on its own mesh at time ``t`` with DOLFINx's ``VTKFile`` (a one-step ``.pvd``).
 
-    return dolfinx.nls.petsc.NewtonSolver(comm, problem)
+    ``VTKFile`` writes the mesh of the function (any Lagrange degree, on
+    straight or curved cells) with every step, so a series on changing
+    meshes is one such file per mesh.
+    """
+    with vtk_file(path, "w", u.function_space.mesh.comm) as f:
+        f.write_function(u, float(t))
+
+
+def xdmf_file(path: str | Path, mode: str = "w", comm=MPI.COMM_SELF):
+    """``dolfinx.io.XDMFFile`` (a context manager; a new mesh may be written per time step)."""
+    return dolfinx.io.XDMFFile(comm, str(path), mode)
+
+
+def vtk_file(path: str | Path, mode: str = "w", comm=MPI.COMM_SELF):
+    """``dolfinx.io.VTKFile`` (``.pvd`` with one ``.vtu`` per write; takes P2 on a P1 mesh)."""
+    return dolfinx.io.VTKFile(comm, str(path), mode)
+
+
+#: DOLFINx was built with ADIOS2 (VTXWriter); not Debian 12's 0.5.2.
+HAS_VTX = hasattr(dolfinx.io, "VTXWriter")
+
+
+def vtx_writer(path: str | Path, functions: Sequence[Any], comm=MPI.COMM_SELF):
+    """``dolfinx.io.VTXWriter`` of ``functions`` (one mesh per writer: make a new one per mesh).
+
+    Raises
+    ------
+    RuntimeError
+        This DOLFINx has no ADIOS2 (check :data:`HAS_VTX` first).
+    """
+    if not HAS_VTX:
+        raise RuntimeError(f"DOLFINx {dolfinx.__version__} was built without ADIOS2: no VTXWriter")
+    return dolfinx.io.VTXWriter(comm, str(path), list(functions))

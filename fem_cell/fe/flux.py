@@ -126,7 +126,7 @@ def boundary_flux(F_form: Any, bmass_form: Any, b: Any, cell_mesh: CellMesh, b0:
     if b0 == 0 or f == 0:
         raise ValueError(f"b0 and f must be non-zero, got b0={b0}, f={f}")
     V = b.function_space
-    degree = V.ufl_element().degree()
+    degree = compat.element_degree(V)
     vec = work if work is not None else compat.create_vector(F_form)
     compat.assemble_vector(vec, F_form)
     r = vec.array_r.copy()

@@ -25,6 +25,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from . import dolfinx_compat as compat
+
 __all__ = ["CellLocator"]
 
 #: A point counts as inside a triangle when its barycentric coordinates are >= -EPS (points on shared
@@ -135,14 +137,14 @@ class CellLocator:
     """
 
     def __init__(self, V: Any):
-        degree = V.ufl_element().degree()
+        degree = compat.element_degree(V)
         if degree not in (1, 2):
             raise ValueError(f"CellLocator: Lagrange degree 1 or 2 expected, got {degree}")
-        if V.mesh.geometry.cmap.degree != 1:
+        if compat.geometry_degree(V.mesh) != 1:
             raise ValueError("CellLocator: the mesh has curved (order-2) cells; use DOLFINx's point evaluation")
         self.degree = degree
         nd = 3 if degree == 1 else 6
-        self.dofs = np.ascontiguousarray(V.dofmap.list.array.reshape(-1, nd), dtype=np.int64)
+        self.dofs = np.ascontiguousarray(compat.cell_dofs(V), dtype=np.int64)
         X = V.tabulate_dof_coordinates()[:, :2]
         tri = np.ascontiguousarray(X[self.dofs[:, :3]])
         self.aff = _affine(tri)

@@ -88,7 +88,7 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float) ->
     """
     pts = new_space.tabulate_dof_coordinates()[:, :2]
     old_space = levels[0].function_space
-    if old_mesh.geometry.cmap.degree == 1 and old_space.ufl_element().degree() in (1, 2):
+    if compat.geometry_degree(old_mesh) == 1 and compat.element_degree(old_space) in (1, 2):
         # straight triangles: the bins of the old mesh (built once, here, the one time it is the old mesh)
         # and barycentric coordinates instead of DOLFINx's tree, collisions and evaluation from scratch
         loc = CellLocator(old_space)
@@ -98,11 +98,9 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float) ->
         def values(u):
             return loc.evaluate(u.x.array, cells[inside], lam[inside])
     else:
-        cells = compat.locate_cells(old_mesh, compat.bb_tree(old_mesh), pts)
-        inside = cells >= 0
-
-        def values(u):
-            return compat.eval_function(u, pts[inside], cells[inside])
+        # curved cells: DOLFINx's interpolation between the meshes (0.9+), b0 outside the old one
+        out = [fem.Function(new_space) for _ in levels]
+        return Transferred(out, compat.interpolate_nonmatching(out, list(levels), b0))
     out = []
     for u in levels:
         vals = np.full(len(pts), b0)

@@ -61,7 +61,7 @@ class Errors(NamedTuple):
 def l2_error(u, exact, degree_raise: int = 2) -> float:
     """``||u - exact||_{L2}`` with ``exact`` interpolated at degree ``p + degree_raise``."""
     V = u.function_space
-    p = V.ufl_element().degree()
+    p = compat.element_degree(V)
     W = compat.function_space(V.mesh, "Lagrange", p + degree_raise)
     ue = fem.Function(W)
     ue.interpolate(exact)

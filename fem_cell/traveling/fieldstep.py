@@ -107,7 +107,7 @@ class DiskMap:
         self._theta = np.remainder(np.arctan2(x[:, 1], x[:, 0]), 2.0 * math.pi)
         # boundary vertex i of the reference sits at angle 2 pi i / M (arc length on the unit circle)
         self._theta_b = np.remainder(np.arctan2(ref.boundary[:, 1], ref.boundary[:, 0]), 2 * math.pi)
-        self._p1_cells = self.mesh.geometry.dofmap.array.reshape(-1, 6 if order == 2 else 3)[:, :3]
+        self._p1_cells = compat.geometry_dofmap(self.mesh)[:, :3]
 
     def map_to(self, rb: ResampledBoundary) -> CellMesh:
         """Move the mesh onto the boundary ``rb`` (in place) and return its :class:`CellMesh`."""

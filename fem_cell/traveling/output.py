@@ -30,19 +30,17 @@ def write_history(path: Path, result: TravelingResult) -> Path:
 
 def write_b(out_dir: Path, result: TravelingResult) -> Path:
     """b on its mesh: XDMF when the function and geometry degrees agree, VTK otherwise."""
-    from dolfinx import io
-
     b = result.field.b
     msh = b.function_space.mesh
-    degree = b.function_space.ufl_element().degree()
+    degree = compat.element_degree(b.function_space)
     if degree == result.field.cell_mesh.order:
         path = out_dir / "b.xdmf"
-        with io.XDMFFile(msh.comm, str(path), "w") as f:
+        with compat.xdmf_file(path, "w", msh.comm) as f:
             f.write_mesh(msh)
             f.write_function(b)
     else:
         path = out_dir / "b.pvd"
-        with io.VTKFile(msh.comm, str(path), "w") as f:
+        with compat.vtk_file(path, "w", msh.comm) as f:
             f.write_function(b)
     return path
 
@@ -57,7 +55,7 @@ def _vertex_values(result: TravelingResult):
     b1 = fem.Function(V1)
     b1.interpolate(b)
     xy = V1.tabulate_dof_coordinates()[:, :2]
-    tri = V1.dofmap.list.array.reshape(-1, 3)
+    tri = compat.cell_dofs(V1)
     return xy, tri, b1.x.array.copy()
 
 
