@@ -514,33 +514,27 @@ def interpolate_nonmatching(targets: Sequence[Any], sources: Sequence[Any], outs
     if not targets:
         return 0
     V, V0 = targets[0].function_space, sources[0].function_space
+    omesh = V0.mesh
+    # Which new dof points lie outside the old mesh: DOLFINx's interpolation extrapolates from the closest
+    # cell to points near (in the bounding box of) the old mesh, so fem_cell's rule needs the exact test.
+    pts = V.tabulate_dof_coordinates()[:, :2]
+    cells = locate_cells(omesh, bb_tree(omesh), pts)
+    inside = cells >= 0
     if _V052:
-        # DOLFINx 0.5.2 has no interpolation between meshes: locate the new dof points, evaluate there.
-        pts = V.tabulate_dof_coordinates()[:, :2]
-        omesh = V0.mesh
-        cells = locate_cells(omesh, bb_tree(omesh), pts)
-        inside = cells >= 0
+        # DOLFINx 0.5.2 has no interpolation between meshes: evaluate at the new dof points.
         for u, u0 in zip(targets, sources):
             vals = np.full(len(pts), float(outside))
             vals[inside] = eval_function(u0, pts[inside], cells[inside])
             u.x.array[: len(vals)] = vals
         return int((~inside).sum())
     tdim = V.mesh.topology.dim
-    cells = np.arange(V.mesh.topology.index_map(tdim).size_local, dtype=np.int32)
-    data = fem.create_interpolation_data(V, V0, cells)
+    new_cells = np.arange(V.mesh.topology.index_map(tdim).size_local, dtype=np.int32)
+    data = fem.create_interpolation_data(V, V0, new_cells)
     extra = {"tol": 1e-12, "maxit": 50} if DOLFINX_VERSION >= (0, 11) else {}
-    # Points outside the old mesh are left at 0: an indicator of the old mesh marks them.
-    one = fem.Function(V0)
-    one.x.array[:] = 1.0
-    ind = fem.Function(V)
-    ind.x.array[:] = 0.0
-    ind.interpolate_nonmatching(one, cells, data, **extra)
-    out = ind.x.array < 0.5
     for u, u0 in zip(targets, sources):
-        u.x.array[:] = 0.0
-        u.interpolate_nonmatching(u0, cells, data, **extra)
-        u.x.array[out] = outside
-    return int(out[: V.dofmap.index_map.size_local].sum())
+        u.interpolate_nonmatching(u0, new_cells, data, **extra)
+        u.x.array[: len(pts)][~inside] = outside
+    return int((~inside).sum())
 
 
 # -- PETSc -------------------------------------------------------------------
