@@ -189,10 +189,10 @@ class MovingFrameProblem:
         wgrad = s * (self.Nx * b.dx(0) + self.Ny * b.dx(1))
         G = ((bdot - wgrad) * v + f * b * ufl.inner(ufl.grad(b), ufl.grad(v)) - k * b.dx(0) * v
              + gamma * b * v) * ufl.dx
-        self.G = compat.form(G, "stability-G")
-        self.Jb = compat.form(ufl.derivative(G, b, du), "stability-Jb")
-        self.Mf = compat.form(du * v * ufl.dx, "stability-M")
-        self.bm = compat.form(v * ufl.ds, "stability-ds")
+        self.G = compat.form(G)
+        self.Jb = compat.form(ufl.derivative(G, b, du))
+        self.Mf = compat.form(du * v * ufl.dx)
+        self.bm = compat.form(v * ufl.ds)
         self._vec = compat.create_vector(self.G)
 
     def _move(self, zeta: NDArray[np.float64]) -> None:
