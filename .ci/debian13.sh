@@ -64,8 +64,9 @@ echo "test-debian13: copying the tree to $ROOT/src"
 rm -rf "$ROOT/src" && mkdir -p "$ROOT/src"
 git ls-files -z --cached --others --exclude-standard | tar -cf - --null -T - | tar -xf - -C "$ROOT/src"
 
-# The gmsh of the other legs (the PyPI wheel), not trixie's python3-gmsh, so that the meshes are the same.
-GMSH_PIN=${GMSH_PIN:-$(.venv/bin/python -c 'import gmsh; print(gmsh.__version__)' 2>/dev/null || true)}
+# gmsh from PyPI as on the other legs, not trixie's python3-gmsh (4.13), so that the meshes are the same;
+# $GMSH_PIN (default: the version in .venv, if any) pins it to the other legs' version.
+GMSH_PIN=${GMSH_PIN:-$(${VENV:-.venv}/bin/python -c 'import gmsh; print(gmsh.__version__)' 2>/dev/null || true)}
 in_root env GMSH_PIN="$GMSH_PIN" bash -euo pipefail -c '
 cd /src
 [ -x /venv/bin/python ] || python3 -m venv --system-site-packages /venv
@@ -75,8 +76,8 @@ import numpy, scipy, mpi4py, petsc4py
 for m in (numpy, scipy, mpi4py, petsc4py):
     print(f"{m.__name__}=={m.__version__}")
 PY
-[ -z "$GMSH_PIN" ] || echo "gmsh==$GMSH_PIN" >>/tmp/constraints.txt
-/venv/bin/python -m pip install -q --disable-pip-version-check -c /tmp/constraints.txt ".[test]" gmsh
+/venv/bin/python -m pip install -q --disable-pip-version-check -c /tmp/constraints.txt ".[test]"
+/venv/bin/python -m pip install -q --disable-pip-version-check --ignore-installed "gmsh${GMSH_PIN:+==$GMSH_PIN}"
 /venv/bin/python -c "import dolfinx, numpy, gmsh, sys; print(f\"test-debian13: Python {sys.version.split()[0]}, DOLFINx {dolfinx.__version__}, numpy {numpy.__version__}, gmsh {gmsh.__version__}\")"
 '
 if [ $# -gt 0 ]; then  # a command to run in /src instead of the tests (benchmarks/versions.py uses it)
