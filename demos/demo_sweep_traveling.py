@@ -24,8 +24,9 @@
 # ``model.beta.png`` (each quantity against beta); and
 # ``speed_area_beta.png``, the figure of docs/sweeps.md.
 #
-# Run time: about 25 minutes on 2 busy cores (20 traveling domains, three FE
-# runs to t = 2); a minute with ``CI=1`` (coarse, short).
+# Run time: tens of minutes on 2 cores (20 traveling domains, three FE runs
+# to t = 2; docs/sweeps.md has the figure); a minute or so with ``CI=1``
+# (coarse, short).
 
 # +
 import os
