@@ -117,13 +117,17 @@ def cmd_traveling(args: argparse.Namespace) -> int:
         raise SceneError("--points and --step go with --continue KEY=A:B")
     if args.stability and args.mode == "paper":
         raise SceneError("--stability linearises about the fixed point of T; it cannot be combined with --mode paper")
+    if args.stability:
+        from .traveling.stability import check_edges
+
+        check_edges(args.stability_edges)
     out = Path(args.out or "out_traveling")
     res = run_traveling(scene, mode=args.mode, out_dir=out)
     print(f"traveling domain ({args.mode}): s0 = {res.s0:.6g}, k = {res.k:.6g}, area = {res.area:.6g} -> {out}/")
     if args.stability:
         from .traveling.stability import run_stability
 
-        sp = run_stability(res, args.stability_mesh, out)
+        sp = run_stability(res, args.stability_edges, out)
         print(sp.table())
         print("translations (neutral): " + ", ".join(f"{m.label} {m.eigenvalue.real:.3g}" for m in sp.translations)
               + f"; {'stable' if sp.stable else 'UNSTABLE'} -> {out}/stability.csv, {out}/spectrum.png")
@@ -137,7 +141,7 @@ def _traveling_branch(args: argparse.Namespace, scene) -> int:
         raise SceneError("--continue follows the fixed point of T; it cannot be combined with --mode paper")
     out = Path(args.out or "out_branch")
     br = run_continuation(scene, args.continue_range, points=args.points, step=args.step, out_dir=out,
-                          stability_mesh=args.stability_mesh if args.stability else None)
+                          stability_edges=args.stability_edges if args.stability else None)
     last = br.points[-1]
     print(f"branch in {br.key}: {len(br.points)} points, {br.key} = {br.points[0].value:.6g} .. {last.value:.6g}, "
           f"last s0 = {last.s0:.6g}, k = {last.k:.6g}, area = {last.area:.6g} -> {out}/branch.csv, {out}/branch.png")
@@ -215,8 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--stability", action="store_true",
                    help="leading eigenvalues of the time-dependent problem linearised about the traveling domain "
                         "(with --continue: at every point)")
-    t.add_argument("--stability-mesh", type=float, default=0.025, metavar="H",
-                   help="triangle size of the linearised problem (dense eigensolver: keep it >= 0.0125)")
+    t.add_argument("--stability-edges", type=int, default=100, metavar="M",
+                   help="boundary vertices of the linearised problem's mesh (triangle size = perimeter / M)")
     t.set_defaults(func=cmd_traveling)
 
     s = sub.add_parser("study", help="convergence, work-precision and stability studies", formatter_class=fmt)

@@ -119,7 +119,7 @@ def branch_run(tmp_path_factory):
     mp.setattr(CosineMap, "__call__", failing)
     try:
         rc = main(["traveling", "--continue", "beta=4.8:5.4", "--points", "4", *COARSE_SET, "--set", "traveling.modes=4",
-                   "--out", str(out)])
+                   "--stability", "--stability-edges", "31", "--out", str(out)])
     finally:
         mp.undo()
     return rc, out
@@ -142,6 +142,12 @@ def test_branch_outputs_and_end(branch_run, picard_and_newton, capsys):
     assert float(rows[1]["k"]) == pytest.approx(pic.k, rel=1e-8)
     # the secant predictor: the third point needs at most 2 Newton updates
     assert int(rows[2]["iterations"]) <= 2, rows
+    # the stability columns: stable, the translations near 0, the leading other eigenvalues (mode 0 first)
+    for r in rows:
+        assert r["stable"] == "True"
+        assert abs(float(r["lambda_translation_x"])) < 1e-3 * abs(float(r["lambda_1"]))
+        assert abs(float(r["lambda_translation_y"])) < 1e-3 * abs(float(r["lambda_1"]))
+        assert r["lambda_1_mode"] == "0e" and float(r["lambda_1"]) < 0
     s0 = [float(r["s0"]) for r in rows]
     assert s0[0] < s0[1] < s0[2]  # the cell grows with beta
     for name in ("branch.png", "shapes.png", "summary.json", "branch_shapes.npz"):

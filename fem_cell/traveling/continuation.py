@@ -499,7 +499,7 @@ def continue_branch(params: ModelParams, key: str, start: float, stop: float, *,
 
 def run_continuation(scene: Any, spec: str, points: int | None = None, step: float | None = None,
                      out_dir: str | None = "out_branch", progress: bool | None = None,
-                     stability_mesh: float | None = None,
+                     stability_edges: int | None = None,
                      **options: Any) -> Branch:
     """``fem-cell traveling --continue KEY=A:B``: the branch from a scene's parameters and settings.
 
@@ -513,9 +513,9 @@ def run_continuation(scene: Any, spec: str, points: int | None = None, step: flo
         Equally spaced points, or the parameter step.
     out_dir : path or None
         Where branch.csv, branch.png, shapes.png, summary.json go.
-    stability_mesh : float, optional
-        Also the leading eigenvalues at every point (:func:`.stability.branch_stability_hook`) with this
-        triangle size.
+    stability_edges : int, optional
+        Also the leading eigenvalues at every point (:func:`.stability.branch_stability_hook`), on a mesh with
+        this many boundary vertices.
     **options
         :class:`TravelingSettings` fields overriding the scene's.
 
@@ -538,12 +538,11 @@ def run_continuation(scene: Any, spec: str, points: int | None = None, step: flo
     base = scene.params if scene is not None else ModelParams()
     st = settings_from_scene(scene, "fixed-point", **{"mesher": "mapped", **options})
     on_point = None
-    if stability_mesh is not None:
-        if not stability_mesh > 0:
-            raise SceneError(f"--stability-mesh {stability_mesh}: must be > 0")
-        from .stability import branch_stability_hook
+    if stability_edges is not None:
+        from .stability import branch_stability_hook, check_edges
 
-        on_point = branch_stability_hook(stability_mesh)
+        check_edges(stability_edges)
+        on_point = branch_stability_hook(stability_edges)
     total = points if points is not None else (int(math.ceil((b - a) / step - 1e-9)) + 1 if step else 20)
     t0 = time.perf_counter()
     with tqdm(total=total, desc=f"branch in {key}", unit="pt",

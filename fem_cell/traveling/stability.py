@@ -508,21 +508,34 @@ def traveling_spectrum(params: ModelParams, shape: TravelingShape, mesh_size: fl
     return spectrum(MovingFrameProblem(params, shape, mesh_size), delta)
 
 
-def branch_stability_hook(mesh_size: float | None = None, count: int = 4):
+def check_edges(edges: int) -> None:
+    """Raise :class:`~fem_cell.errors.SceneError` unless ``12 <= edges <= 400``."""
+    from ..errors import SceneError
+
+    if not (isinstance(edges, (int, np.integer)) and 12 <= edges <= 400):
+        raise SceneError(f"--stability-edges {edges}: must be an integer in 12 .. 400 (boundary vertices of the "
+                         "linearised problem; 100 gives ~1000 unknowns)")
+
+
+def branch_stability_hook(edges: int = 100, count: int = 4):
     """An ``on_point`` for :func:`~fem_cell.traveling.continuation.continue_branch` that adds ``stable``, the
-    translation eigenvalues and the ``count`` leading other eigenvalues (with their mode labels) to each point."""
+    translation eigenvalues and the ``count`` leading other eigenvalues (with their mode labels) to each point;
+    the linearised problem's mesh has ``edges`` boundary vertices (its size follows the cell along the branch)."""
 
     def hook(point, newton, tmap) -> None:
-        h = mesh_size or point.mesh_size
+        h = point.perimeter / edges
         sp = traveling_spectrum(tmap.params, newton.shape, h)
         point.extra["stable"] = sp.stable
-        for i, m in enumerate(sp.translations):
+        for m in sp.translations:
             point.extra[f"lambda_translation_{'x' if m.parity == 'even' else 'y'}"] = m.eigenvalue.real
         for i, m in enumerate(sp.others()[:count], start=1):
             point.extra[f"lambda_{i}"] = m.eigenvalue.real
             point.extra[f"lambda_{i}_imag"] = m.eigenvalue.imag
             point.extra[f"lambda_{i}_mode"] = m.label
-        point.extra["stability_mesh_size"] = h
+        for key in ((0, "even"), (2, "even"), (3, "even")):
+            if key in sp.leading:
+                point.extra[f"lambda_mode_{key[0]}{key[1][0]}"] = sp.leading[key].eigenvalue.real
+        point.extra["stability_edges"] = sp.M
 
     return hook
 
@@ -580,24 +593,20 @@ def write_spectrum(out_dir, sp: Spectrum, extra: dict | None = None) -> dict[str
     return files
 
 
-def run_stability(result, mesh_size: float = 0.025, out_dir=None) -> Spectrum:
+def run_stability(result, edges: int = 100, out_dir=None) -> Spectrum:
     """``fem-cell traveling --stability``: the spectrum around a computed traveling domain
-    (:class:`~fem_cell.traveling.TravelingResult`), written to ``out_dir`` if given.
+    (:class:`~fem_cell.traveling.TravelingResult`) on a mesh with ``edges`` boundary vertices, written to
+    ``out_dir`` if given.
 
     Raises
     ------
     SceneError
-        For a mesh size that is not positive or too fine for the dense eigensolver.
+        For ``edges`` outside 12 .. 400.
     """
-    from ..errors import SceneError
-
-    if not (mesh_size > 0 and math.isfinite(mesh_size)):
-        raise SceneError(f"--stability-mesh {mesh_size}: must be a positive number")
-    if mesh_size < 0.005:
-        raise SceneError(f"--stability-mesh {mesh_size}: below 0.005 the dense eigenproblem has more than ~20000 "
-                         "unknowns; use 0.0125 .. 0.05")
-    sp = traveling_spectrum(result.params, result.shape, mesh_size)
+    check_edges(edges)
+    h = result.perimeter / edges
+    sp = traveling_spectrum(result.params, result.shape, h)
     if out_dir is not None:
-        write_spectrum(out_dir, sp, extra={"mesh_size": mesh_size, "s0": result.s0, "k": result.k,
+        write_spectrum(out_dir, sp, extra={"edges": edges, "mesh_size": h, "s0": result.s0, "k": result.k,
                                            "area": result.area})
     return sp

@@ -138,15 +138,19 @@ def mesh_convergence(sizes: list[float], params: ModelParams | None = None,
                      keys=((0, "even"), (2, "even"), (2, "odd"), (3, "even"), (4, "even"), (8, "even"))) -> str:
     """The leading eigenvalues against the mesh size (the base state: the fixed point of T at the same size);
     a markdown table with the successive differences and observed orders, and the translations."""
-    from .fixedpoint import TravelingSettings, iterate
+    from .continuation import CosineMap, start_point
+    from .fixedpoint import TravelingSettings
     from .stability import MovingFrameProblem, spectrum
 
     params = params or ModelParams()
     rows = []
     for h in sizes:
         t0 = time.perf_counter()
-        tr = iterate(params, TravelingSettings(mode="fixed-point", mesh_size=h, n=2000, tol=1e-11))
-        pr = MovingFrameProblem(params, tr.shape, h)
+        # the base: the fixed point of T_h on the mesh of the linearised problem (same boundary vertices)
+        tmap = CosineMap(params, TravelingSettings(mode="fixed-point", mesh_size=h, n=2000))
+        base = start_point(tmap, tol=1e-11)
+        pr = MovingFrameProblem(params, base.shape, h)
+        assert pr.M == tmap.fs.segments
         sp = spectrum(pr, count=40)
         rows.append({"h": h, "size": pr.size, "M": pr.M, "lam": {k: sp.leading[k].eigenvalue.real for k in keys},
                      "tr": [abs(m.eigenvalue) for m in sp.translations], "eq": sp.equilibrium_residual[0],
