@@ -4,7 +4,8 @@
 
     fem-cell check SCENE [--set key=value ...]        validate and print the resolved scene
     fem-cell run SCENE [--method fe|fd] [--out DIR] [--set key=value ...] [--resume DIR]
-    fem-cell traveling [SCENE] [--mode paper|fixed-point] [--out DIR]
+    fem-cell traveling [SCENE] [--mode paper|fixed-point] [--stability] [--out DIR]
+    fem-cell traveling [SCENE] --continue KEY=A:B [--points N | --step DS] [--stability] --out DIR
     fem-cell study NAME SCENE [--quick] [--out DIR]
     fem-cell view DIR [--no-gif] [--fps N]            draw DIR/cell.png and DIR/crawl.gif (pyvista)
     fem-cell sweep SWEEP.toml --out DIR [--engine local|mpi] [--workers N]
