@@ -162,7 +162,6 @@ def mesh_convergence(sizes: list[float], params: ModelParams | None = None,
         out.append(f"| {r['h']:g} | {r['size']} | " + " | ".join(f"{r['lam'][k]:.6f}" for k in keys)
                    + f" | {max(r['tr']):.2e} | {r['eq']:.2e} |")
     diffs = {k: np.abs(np.diff([r["lam"][k] for r in rows])) for k in keys}
-    ratio = sizes[0] / sizes[1]
     out.append("| successive differences, last | | " + " | ".join(f"{diffs[k][-1]:.2e}" for k in keys) + " | | |")
     orders = {}
     for k in keys:
@@ -171,7 +170,6 @@ def mesh_convergence(sizes: list[float], params: ModelParams | None = None,
         orders[k] = float(np.polyfit(x, np.log(d), 1)[0]) if len(d) >= 2 and np.all(d > 0) else math.nan
     out.append("| observed order (l.s. slope of the differences) | | " + " | ".join(f"{orders[k]:.2f}" for k in keys)
                + f" | {np.polyfit(np.log(sizes), np.log([max(r['tr']) for r in rows]), 1)[0]:.2f} | |")
-    del ratio
     return "\n".join(out)
 
 
