@@ -442,8 +442,8 @@ def continue_branch(params: ModelParams, key: str, start: float, stop: float, *,
     except (SolverFailure, ValueError) as exc:
         raise SceneError(f"continuation: no traveling domain at {key} = {start:g} to start from ({exc})") from None
     if not first.converged:
-        raise SceneError(f"continuation: no traveling domain at {key} = {start:g} to start from (Newton stopped at "
-                         f"residual {first.residuals[-1]:.3g})")
+        raise SceneError(f"continuation: no traveling domain found at {key} = {start:g} to start from (Newton "
+                         f"stopped at residual {first.residuals[-1]:.3g} > tol {tol:.3g})")
     pts = [_point(key, start, first, time.perf_counter() - t0)]
     if on_point:
         on_point(pts[0], first, tmap)
