@@ -4,7 +4,8 @@
 
     fem-cell check SCENE [--set key=value ...]        validate and print the resolved scene
     fem-cell run SCENE [--method fe|fd] [--out DIR] [--set key=value ...] [--resume DIR]
-    fem-cell traveling [SCENE] [--mode paper|fixed-point] [--out DIR]
+    fem-cell traveling [SCENE] [--mode paper|fixed-point] [--stability] [--out DIR]
+    fem-cell traveling [SCENE] --continue KEY=A:B [--points N | --step DS] [--stability] --out DIR
     fem-cell study NAME SCENE [--quick] [--out DIR]
     fem-cell view DIR [--no-gif] [--fps N]            draw DIR/cell.png and DIR/crawl.gif (pyvista)
     fem-cell sweep SWEEP.toml --out DIR [--engine local|mpi] [--workers N]
@@ -137,13 +138,17 @@ def cmd_traveling(args: argparse.Namespace) -> int:
         raise SceneError("--points and --step go with --continue KEY=A:B")
     if args.stability and args.mode == "paper":
         raise SceneError("--stability linearises about the fixed point of T; it cannot be combined with --mode paper")
+    if args.stability:
+        from .traveling.stability import check_edges
+
+        check_edges(args.stability_edges)
     out = Path(args.out or "out_traveling")
     res = run_traveling(scene, mode=args.mode, out_dir=out)
     print(f"traveling domain ({args.mode}): s0 = {res.s0:.6g}, k = {res.k:.6g}, area = {res.area:.6g} -> {out}/")
     if args.stability:
         from .traveling.stability import run_stability
 
-        sp = run_stability(res, args.stability_mesh, out)
+        sp = run_stability(res, args.stability_edges, out)
         print(sp.table())
         print("translations (neutral): " + ", ".join(f"{m.label} {m.eigenvalue.real:.3g}" for m in sp.translations)
               + f"; {'stable' if sp.stable else 'UNSTABLE'} -> {out}/stability.csv, {out}/spectrum.png")
@@ -157,7 +162,7 @@ def _traveling_branch(args: argparse.Namespace, scene) -> int:
         raise SceneError("--continue follows the fixed point of T; it cannot be combined with --mode paper")
     out = Path(args.out or "out_branch")
     br = run_continuation(scene, args.continue_range, points=args.points, step=args.step, out_dir=out,
-                          stability_mesh=args.stability_mesh if args.stability else None)
+                          stability_edges=args.stability_edges if args.stability else None)
     last = br.points[-1]
     print(f"branch in {br.key}: {len(br.points)} points, {br.key} = {br.points[0].value:.6g} .. {last.value:.6g}, "
           f"last s0 = {last.s0:.6g}, k = {last.k:.6g}, area = {last.area:.6g} -> {out}/branch.csv, {out}/branch.png")
@@ -235,8 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--stability", action="store_true",
                    help="leading eigenvalues of the time-dependent problem linearised about the traveling domain "
                         "(with --continue: at every point)")
-    t.add_argument("--stability-mesh", type=float, default=0.025, metavar="H",
-                   help="triangle size of the linearised problem (dense eigensolver: keep it >= 0.0125)")
+    t.add_argument("--stability-edges", type=int, default=100, metavar="M",
+                   help="boundary vertices of the linearised problem's mesh (triangle size = perimeter / M)")
     t.set_defaults(func=cmd_traveling)
 
     s = sub.add_parser("study", help="convergence, work-precision and stability studies", formatter_class=fmt)
@@ -257,11 +262,11 @@ def build_parser() -> argparse.ArgumentParser:
                        formatter_class=fmt, description="Run every point of SWEEP.toml (base scene, [set], "
                        "[axes]) as its own process; rows in DIR/results.csv as points finish; rerunning skips "
                        "finished points and resumes stopped ones. Exit 3 when a point did not finish ok.")
-    w.add_argument("sweep", help="sweep TOML file (see docs/sweeps.md)")
-    w.add_argument("--out", required=True, help="output folder (DIR/runs/<point>/, DIR/results.csv, DIR/*.png)")
+    w.add_argument("sweep", metavar="SWEEP.toml", help="sweep TOML file (see docs/sweeps.md)")
+    w.add_argument("--out", required=True, metavar="DIR", help="output folder (DIR/runs/<point>/, DIR/results.csv, DIR/*.png)")
     w.add_argument("--engine", choices=["local", "mpi"], default="local",
                    help="'local': processes on this host; 'mpi': the ranks of mpirun/srun (rank 0 writes)")
-    w.add_argument("--workers", type=int, default=None,
+    w.add_argument("--workers", type=int, default=None, metavar="N",
                    help="points at once: on this host (local; default: the cores) or per rank (mpi; default 1)")
     w.set_defaults(func=cmd_sweep)
     return p

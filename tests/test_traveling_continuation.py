@@ -27,7 +27,7 @@ def picard_and_newton():
     pic = iterate(PARAMS, TravelingSettings(mode="fixed-point", tol=1e-11, **COARSE))
     start = iterate(PARAMS, TravelingSettings(mode="fixed-point", iterations=2, **COARSE))
     tmap = CosineMap(PARAMS, TravelingSettings(mode="fixed-point", **COARSE))
-    new = newton_fixed_point(tmap, start.g_next.a, tol=1e-12)
+    new = newton_fixed_point(tmap, start.g_next.a, tol=1e-11)
     return pic, new
 
 
@@ -44,16 +44,16 @@ def test_newton_solution_is_the_picard_fixed_point(picard_and_newton):
 
 
 def test_newton_converges_quadratically(picard_and_newton):
-    """r_{k+1} <= C r_k^2 (measured C = 4e-3, then the difference-Jacobian floor near 1e-13), far faster
-    than Picard's factor 0.05."""
+    """r_{k+1} <= C r_k^2 (measured C = 4e-3) down to the floor set by the difference Jacobian and the noise of
+    T_h (measured 1e-13 .. 2e-12), far faster than Picard's factor 0.05."""
     _, new = picard_and_newton
     r = new.residuals
-    ratios = [r[i + 1] / r[i] for i in range(len(r) - 1)]
-    msg = f"residuals {r}, ratios {ratios}"
+    floor = 1e-11
+    msg = f"residuals {r}"
     assert len(r) >= 3 and r[0] > 1e-3, msg  # a real start, two Picard steps from the paper's g
-    assert r[1] <= 10.0 * r[0] ** 2, msg
-    assert all(b < a for a, b in zip(ratios, ratios[1:])), msg  # superlinear: the ratios fall
-    assert ratios[0] < 1e-2 and r[-1] <= 1e-12, msg
+    assert r[1] <= 10.0 * r[0] ** 2 and r[1] / r[0] < 1e-2, msg
+    assert r[2] <= 10.0 * r[1] ** 2 + floor, msg
+    assert r[-1] <= floor and len(r) <= 4, msg
 
 
 def test_jacobian_spectral_radius_is_picards_contraction(picard_and_newton):
@@ -119,7 +119,7 @@ def branch_run(tmp_path_factory):
     mp.setattr(CosineMap, "__call__", failing)
     try:
         rc = main(["traveling", "--continue", "beta=4.8:5.4", "--points", "4", *COARSE_SET, "--set", "traveling.modes=4",
-                   "--out", str(out)])
+                   "--stability", "--stability-edges", "31", "--out", str(out)])
     finally:
         mp.undo()
     return rc, out
@@ -142,6 +142,12 @@ def test_branch_outputs_and_end(branch_run, picard_and_newton, capsys):
     assert float(rows[1]["k"]) == pytest.approx(pic.k, rel=1e-8)
     # the secant predictor: the third point needs at most 2 Newton updates
     assert int(rows[2]["iterations"]) <= 2, rows
+    # the stability columns: stable, the translations near 0, the leading other eigenvalues (mode 0 first)
+    for r in rows:
+        assert r["stable"] == "True"
+        assert abs(float(r["lambda_translation_x"])) < 1e-3 * abs(float(r["lambda_1"]))
+        assert abs(float(r["lambda_translation_y"])) < 1e-3 * abs(float(r["lambda_1"]))
+        assert r["lambda_1_mode"] == "0e" and float(r["lambda_1"]) < 0
     s0 = [float(r["s0"]) for r in rows]
     assert s0[0] < s0[1] < s0[2]  # the cell grows with beta
     for name in ("branch.png", "shapes.png", "summary.json", "branch_shapes.npz"):
