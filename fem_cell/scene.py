@@ -124,6 +124,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            choices=("bdf1", "bdf2")),
         "curvature": Key("str", "semi-implicit", "curvature term of the level set", choices=("semi-implicit",
                                                                                                 "explicit")),
+        "coupling": Key("str", "first", "time coupling of the step: 'first' (b by time_scheme on the domain at "
+                        "t^n, then psi moved with that speed: Lie splitting, first order) or 'second' (Heun for "
+                        "the whole step: psi* predicted with the speed at t^n, b by BDF2 on the predicted domain, "
+                        "psi^{n+1} from the average of the two speeds; second order, time_scheme not used)",
+                        choices=("first", "second")),
         "cfl": Key("float", 0.5, "advective CFL number of the level set", check=lambda c: 0 < c <= 1,
                    allowed="a number in (0, 1]"),
         "reinit_every": Key("int", 10, "reinitialise psi every J steps", check=lambda n: n >= 1,

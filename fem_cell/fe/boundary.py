@@ -8,6 +8,9 @@ r"""The cell boundary of one step: its contour, the points V_n is evaluated at, 
 * :func:`boundary_geometry` -- normal angle ``phi`` and curvature ``kappa`` of psi at points;
 * :func:`flux_on_boundary` -- ``|grad b|`` of a :class:`~fem_cell.fe.flux.BoundaryFlux` at the
   sample points (periodic interpolation in arc length along the spline the mesh was built on);
+* :func:`project_onto` -- values given on one closed boundary polyline at the points of another,
+  nearby one (closest point, linear along the polyline): the flux of the previous step's mesh
+  at this step's boundary (the second-order coupling);
 * :func:`boundary_speed` -- ``V_n`` of :func:`fem_cell.model.normal_speed` at the sample
   points, and the part of it the level set moves explicitly (:class:`BoundarySpeed`).
 """
@@ -20,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import map_coordinates
+from scipy.spatial import cKDTree
 
 from ..errors import SolverFailure
 from ..levelset.contour import contour_set
@@ -30,7 +34,7 @@ from .flux import BoundaryFlux
 from .meshing import ResampledBoundary
 
 __all__ = ["cell_contour", "BoundarySample", "sample_boundary", "boundary_geometry", "flux_on_boundary",
-           "BoundarySpeed", "boundary_speed"]
+           "BoundaryValues", "project_onto", "BoundarySpeed", "boundary_speed"]
 
 
 def cell_contour(psi: NDArray[np.float64], grid: Grid, t: float = 0.0, step: int = 0) -> NDArray[np.float64]:
@@ -114,6 +118,42 @@ def flux_on_boundary(flux: BoundaryFlux, sample: BoundarySample) -> NDArray[np.f
     ``sample`` must lie on the spline the flux's mesh was built from (same arc-length origin).
     """
     return np.interp(sample.s, flux.arclength, flux.grad_b, period=sample.length)
+
+
+class BoundaryValues(NamedTuple):
+    """A field on a closed boundary polyline.
+
+    Attributes
+    ----------
+    points : (K, 2) ndarray
+        The polyline's vertices, in order (first not repeated).
+    values : (K,) ndarray
+        The field at the vertices.
+    """
+
+    points: NDArray[np.float64]
+    values: NDArray[np.float64]
+
+
+def project_onto(field: BoundaryValues, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``field`` at ``points`` near its polyline: linear interpolation at each point's closest point.
+
+    The closest point is searched on the two edges at the nearest vertex (enough when the points lie
+    closer to the polyline than half its edge length, as consecutive boundaries of a step do).
+    """
+    P, v = field.points, field.values
+    K = len(P)
+    k = cKDTree(P).query(points)[1]
+    best = np.full(len(points), np.inf)
+    out = np.empty(len(points))
+    for a, b in ((k - 1) % K, k), (k, (k + 1) % K):
+        d = P[b] - P[a]
+        w = np.clip(np.einsum("ij,ij->i", points - P[a], d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
+        dist = np.hypot(*(P[a] + w[:, None] * d - points).T)
+        better = dist < best
+        best[better] = dist[better]
+        out[better] = ((1.0 - w) * v[a] + w * v[b])[better]
+    return out
 
 
 class BoundarySpeed(NamedTuple):

@@ -6,6 +6,13 @@ r"""The level-set stages of the FE step: extension of V_n, transport of psi, rei
   (``curvature = "semi-implicit"``) the curvature motion ``psi_t = C2 kappa |grad psi|`` by the
   semi-implicit step (:class:`fem_cell.levelset.curvature_si.SemiImplicitCurvature`); Lie
   splitting of the two;
+* :meth:`LevelSetMotion.predict` / :meth:`LevelSetMotion.correct` -- the two stages of Heun's
+  method for the whole coupled step (``method.fe.coupling = "second"``): the predictor moves psi^n
+  with the speed of psi^n, the corrector averages that rate with the rate of the predicted psi* at
+  its own speed; with the semi-implicit curvature, only the correction towards Heun's value is
+  preconditioned (the ``"corrected"`` form of
+  :meth:`~fem_cell.levelset.curvature_si.SemiImplicitCurvature.step`), second order in time; these two
+  run on the whole grid (the transport and curvature values inside the band are the band's, to round-off);
 * :meth:`LevelSetMotion.reinit` -- reinitialisation in a band of :data:`REINIT_BAND` cells,
   psi clamped to ``|psi| <= REINIT_BAND h`` beyond it.
 
@@ -16,19 +23,39 @@ the values are those of the whole-grid computation (to round-off; ``tests/test_l
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
+from ..levelset.advect import normal_rhs
 from ..levelset.band import NarrowBand
 from ..levelset.curvature_si import SemiImplicitCurvature
 from ..levelset.grid import Grid
 from ..model import ModelParams
 
-__all__ = ["LevelSetMotion", "REINIT_BAND"]
+__all__ = ["LevelSetMotion", "Predicted", "REINIT_BAND"]
 
 #: The band (grid cells): psi is reinitialised within it and clamped to +-REINIT_BAND h beyond, and all
 #: the level-set work runs on the block of nodes around it.
 REINIT_BAND = 20.0
+
+
+class Predicted(NamedTuple):
+    """The predictor stage of :meth:`LevelSetMotion.predict`.
+
+    Attributes
+    ----------
+    psi : (nx, ny) ndarray
+        The predicted level set psi* at ``t + dt``.
+    rate : (nx, ny) ndarray
+        The explicit rate ``E(psi^n)`` it was moved with.
+    dt : float
+    """
+
+    psi: NDArray[np.float64]
+    rate: NDArray[np.float64]
+    dt: float
 
 
 class LevelSetMotion:
@@ -78,6 +105,30 @@ class LevelSetMotion:
         band = NarrowBand(grid, REINIT_BAND)
         blk = band.block(psi)
         return band.move(psi, blk, Vg[blk.slices], dt, self.params.C2 if self.curvature_step else 0.0)
+
+    def _rate(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """The explicit rate: ``C2 kappa |grad psi| - Vg |grad psi|`` (semi-implicit) or ``-Vg |grad psi|``."""
+        if self.curvature_step:
+            return self._curvature(grid, dt).explicit_rhs(psi, Vg)
+        return normal_rhs(psi, Vg, grid.h)
+
+    def predict(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> Predicted:
+        """Heun's predictor ``psi* = psi^n + (I - dt C2 L)^{-1} dt E(psi^n)`` (no preconditioner without it)."""
+        rate = self._rate(grid, psi, Vg, dt)
+        step = dt * rate
+        if self.curvature_step:
+            step = self._curvature(grid, dt).solve(step)
+        return Predicted(psi + step, rate, dt)
+
+    def correct(self, grid: Grid, psi: NDArray[np.float64], pred: Predicted, Vg_star: NDArray[np.float64]
+                ) -> NDArray[np.float64]:
+        """``psi^{n+1}``: Heun's value ``psi^n + dt (E(psi^n) + E(psi*)) / 2``, its difference from psi*
+        preconditioned by ``(I - dt C2 L)^{-1}`` with the semi-implicit curvature."""
+        dt = pred.dt
+        heun = psi + (0.5 * dt) * (pred.rate + self._rate(grid, pred.psi, Vg_star, dt))
+        if self.curvature_step:
+            return pred.psi + self._curvature(grid, dt).solve(heun - pred.psi)
+        return heun
 
     def reinit(self, psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
         """Reinitialise in the band, then clamp ``|psi| <= REINIT_BAND h`` beyond it.

@@ -19,9 +19,21 @@ One step from ``psi^n`` (background grid) and ``b^n`` (on the previous mesh), on
 Without the ``"flux"`` term b is not solved at all (no mesh, no Newton): the
 boundary fields come from the spline fitted to the contour.
 
-``b^{n+1}`` is solved on ``Omega^n`` and the boundary then moves with the
-flux of ``b^{n+1}`` (a first-order splitting of the geometry from b; the
-remeshing itself costs ``O(h^{p+1} / dt)``, see ``docs/fe_solver.md``).
+``method.fe.coupling = "first"``: ``b^{n+1}`` is solved on ``Omega^n`` and the
+boundary then moves with the flux of ``b^{n+1}`` (a first-order splitting of
+the geometry from b). ``"second"``: Heun's method for the whole step::
+
+    V^n         at the boundary of psi^n, with |grad b^n| of the previous step's b (its boundary
+                projected onto this one)                                        fe.boundary
+    predictor   psi* = psi^n + dt E(psi^n; V^n) (semi-implicit curvature        fe.motion.predict
+                preconditioner)
+    mesh        of the zero contour of psi*; b^n, b^{n-1} transferred; b^{n+1} by BDF2 on it;
+                its flux; V* at the boundary of psi*
+    corrector   psi^{n+1} = psi^n + dt (E(psi^n; V^n) + E(psi*; V*)) / 2       fe.motion.correct
+
+so b, the geometry it is solved on and the speed are all at the matching time
+levels (one mesh and one Newton solve per step, as for "first"). The
+remeshing itself costs ``O(h^{p+1} / dt)`` (``docs/fe_solver.md``).
 """
 
 from __future__ import annotations
@@ -45,14 +57,15 @@ from ..scene import Scene
 from ..shapes import polygon_area, polygon_centroid, polygon_perimeter
 from ..stages import StageTimer
 from .actin import ActinSolver, NewtonInfo
-from .boundary import BoundarySpeed, boundary_geometry, boundary_speed, cell_contour, flux_on_boundary, sample_boundary
+from .boundary import (BoundarySample, BoundarySpeed, BoundaryValues, boundary_geometry, boundary_speed, cell_contour,
+                       flux_on_boundary, project_onto, sample_boundary)
 from .flux import BoundaryFlux
 from .meshing import ResampledBoundary, mesh_polygon, resample_polygon
-from .motion import REINIT_BAND, LevelSetMotion
+from .motion import REINIT_BAND, LevelSetMotion, Predicted
 from .timestep import MAX_HALVINGS, StepControl
 from .transfer import TransferInfo
 
-__all__ = ["FEStepper", "FEOptions", "StepRecord", "load_stepper", "boundary_geometry", "STAGES"]
+__all__ = ["FEStepper", "FEOptions", "StepRecord", "load_stepper", "boundary_geometry", "STAGES", "COUPLINGS"]
 
 log = logging.getLogger(__name__)
 
@@ -78,6 +91,7 @@ class FEOptions:
     reinit_every: int
     newton_rtol: float
     newton_max_it: int
+    coupling: str
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "FEOptions":
@@ -95,6 +109,15 @@ class FEOptions:
         """Whether the curvature term is moved by the semi-implicit step."""
         return self.curvature == "semi-implicit"
 
+    @property
+    def b_scheme(self) -> str:
+        """The time scheme of b: ``time_scheme``, or BDF2 with the second-order coupling."""
+        return "bdf2" if self.coupling == "second" else self.time_scheme
+
+
+#: The time couplings of the step (``method.fe.coupling``).
+COUPLINGS = ("first", "second")
+
 
 class Trial(NamedTuple):
     """One try of the boundary stages at a step size: the b solve and the speed it gives."""
@@ -102,6 +125,28 @@ class Trial(NamedTuple):
     newton: NewtonInfo | None
     flux: BoundaryFlux | None
     speed: BoundarySpeed
+
+
+class HeunTrial(NamedTuple):
+    """One try of the second-order step at a step size: predictor, b on the predicted domain, its speed."""
+
+    predicted: Predicted
+    contour: NDArray[np.float64]
+    transfer: TransferInfo | None
+    newton: NewtonInfo | None
+    flux: BoundaryFlux | None
+    speed: BoundarySpeed
+
+    @property
+    def vmax(self) -> float:
+        return self.speed.vmax
+
+
+class FluxAtStart(NamedTuple):
+    """|grad b| of the last accepted b on the boundary of its mesh (the speed at the start of a step)."""
+
+    values: BoundaryValues
+    abs_integral: float
 
 
 @dataclass
@@ -158,7 +203,7 @@ class FEStepper:
                              f"of area {polygon_area(scene.polygon):.3g}: use at most a quarter of sqrt(area)")
         self.solver = None
         if p.solves_b:
-            self.solver = ActinSolver(p, degree=o.degree, scheme=o.time_scheme, rtol=o.newton_rtol,
+            self.solver = ActinSolver(p, degree=o.degree, scheme=o.b_scheme, rtol=o.newton_rtol,
                                       max_it=o.newton_max_it)
         self.timer = StageTimer(STAGES)
         self.control = StepControl(o.cfl, self.h)
@@ -168,6 +213,7 @@ class FEStepper:
         self._contour_cache: tuple[int, NDArray[np.float64]] | None = None
         self._diag_prev: tuple[float, float] | None = None  # (t, area) of the previous diagnostics
         self._mesh_prev: tuple[float, float] | None = None  # (area, mass) of the previous accepted b
+        self._flux_start: FluxAtStart | None = None  # b = b0 at t = 0 has no flux
         self._out_pvd = None
 
     # --- Stepper protocol -------------------------------------------------------------------------------------
@@ -199,19 +245,11 @@ class FEStepper:
             poly = self._contour()
         with timer("mesh"):
             rb = resample_polygon(poly, self.opts.mesh_size, thin=0.25 * self.h)
-        transfer = self._remesh(rb)
         sample = sample_boundary(rb, self.h)
-        attempt = self.control.take(dt, lambda d: self._trial(sample, d), lambda tr: tr.speed.vmax, t=self.t)
-        if attempt is None:
-            raise SolverFailure(
-                f"fe: Newton did not converge at t = {self.t:.6g} (step {self.steps + 1}) even after {MAX_HALVINGS} "
-                f"halvings of dt = {dt:.4g} (last: {self._newton_last}); reduce time.dt or refine "
-                "method.fe.mesh_size", t=self.t, step=self.steps)
-        step_dt, trial = attempt
-        with timer("extension"):
-            Vg = self.motion.extend(self.grid, self.psi, trial.speed.points, trial.speed.V_explicit)
-        with timer("eno"):
-            psi = self.motion.move(self.grid, self.psi, Vg, step_dt)
+        if self.opts.coupling == "second":
+            step_dt, psi = self._heun_step(dt, sample)
+        else:
+            step_dt, psi = self._lie_step(dt, rb, sample, poly)
         self._check_finite(psi, step_dt)
         self.steps += 1
         if self.steps % self.opts.reinit_every == 0:
@@ -219,13 +257,87 @@ class FEStepper:
                 psi = self.motion.reinit(psi, self.h)
         if self.solver is not None:
             self.solver.advance_levels()
-        self._accept(trial, transfer, step_dt, poly)
         self.psi = psi
         self.t += step_dt
         self._contour_cache = None
         if self.follow:
             self._recenter()
         return step_dt
+
+    def _lie_step(self, dt: float, rb: ResampledBoundary, sample: BoundarySample, poly: NDArray[np.float64]
+                  ) -> tuple[float, NDArray[np.float64]]:
+        """First-order coupling: b on the mesh of psi^n, then psi moved with the speed it gives."""
+        transfer = self._remesh(rb)
+        attempt = self.control.take(dt, lambda d: self._trial(sample, d), lambda tr: tr.speed.vmax, t=self.t)
+        if attempt is None:
+            self._newton_failed(dt)
+        step_dt, trial = attempt
+        with self.timer("extension"):
+            Vg = self.motion.extend(self.grid, self.psi, trial.speed.points, trial.speed.V_explicit)
+        with self.timer("eno"):
+            psi = self.motion.move(self.grid, self.psi, Vg, step_dt)
+        self._accept(trial.newton, trial.flux, trial.speed, transfer, step_dt, poly)
+        return step_dt, psi
+
+    def _heun_step(self, dt: float, sample: BoundarySample) -> tuple[float, NDArray[np.float64]]:
+        """Second-order coupling: Heun's predictor-corrector for psi, b by BDF2 on the predicted domain."""
+        grad_b = None
+        if self.solver is not None:
+            grad_b = (np.zeros(len(sample.points)) if self._flux_start is None
+                      else project_onto(self._flux_start.values, sample.points))
+        with self.timer("boundary"):
+            speed0 = boundary_speed(sample, self.psi, self.grid, self.params, grad_b, self.opts.semi_implicit)
+        with self.timer("extension"):
+            Vg0 = self.motion.extend(self.grid, self.psi, speed0.points, speed0.V_explicit)
+        attempt = self.control.take(dt, lambda d: self._heun_trial(Vg0, d),
+                                    lambda tr: max(tr.vmax, speed0.vmax), t=self.t)
+        if attempt is None:
+            self._newton_failed(dt)
+        step_dt, trial = attempt
+        with self.timer("extension"):
+            Vg1 = self.motion.extend(self.grid, trial.predicted.psi, trial.speed.points, trial.speed.V_explicit)
+        with self.timer("eno"):
+            psi = self.motion.correct(self.grid, self.psi, trial.predicted, Vg1)
+        start_abs = self._flux_start.abs_integral if self._flux_start is not None else 0.0
+        self._accept(trial.newton, trial.flux, trial.speed, trial.transfer, step_dt, trial.contour,
+                     start=(speed0, start_abs))
+        if trial.flux is not None:
+            self._flux_start = FluxAtStart(BoundaryValues(trial.flux.points, trial.flux.grad_b),
+                                           trial.flux.abs_integral)
+        return step_dt, psi
+
+    def _heun_trial(self, Vg0: NDArray[np.float64], dt: float) -> HeunTrial | None:
+        """Predictor, mesh of psi*, BDF2 for b there, V* at its boundary; ``None`` when Newton fails."""
+        timer = self.timer
+        with timer("eno"):
+            pred = self.motion.predict(self.grid, self.psi, Vg0, dt)
+        self._check_finite(pred.psi, dt)
+        with timer("contour"):
+            poly = cell_contour(pred.psi, self.grid, self.t + dt, self.steps + 1)
+        with timer("mesh"):
+            rb = resample_polygon(poly, self.opts.mesh_size, thin=0.25 * self.h)
+        sample = sample_boundary(rb, self.h)
+        transfer = self._remesh(rb)
+        newton = flux = grad_b = None
+        if self.solver is not None:
+            with timer("newton"):
+                newton = self._newton_last = self.solver.step(dt)
+            if not newton.converged:
+                log.warning("fe: Newton %s after %d iterations at t = %.6g, dt = %.3g: halving dt", newton.reason,
+                            newton.iterations, self.t, dt)
+                return None
+            with timer("flux"):
+                flux = self.solver.flux()
+            grad_b = flux_on_boundary(flux, sample)
+        with timer("boundary"):
+            speed = boundary_speed(sample, pred.psi, self.grid, self.params, grad_b, self.opts.semi_implicit)
+        return HeunTrial(pred, poly, transfer, newton, flux, speed)
+
+    def _newton_failed(self, dt: float) -> None:
+        raise SolverFailure(
+            f"fe: Newton did not converge at t = {self.t:.6g} (step {self.steps + 1}) even after {MAX_HALVINGS} "
+            f"halvings of dt = {dt:.4g} (last: {self._newton_last}); reduce time.dt or refine "
+            "method.fe.mesh_size", t=self.t, step=self.steps)
 
     def diagnostics(self) -> dict[str, float]:
         """Area, perimeter and centroid of the zero-contour polygon of psi at :attr:`t`, and the balances.
@@ -301,6 +413,10 @@ class FEStepper:
             contour = self.record.mesh_contour if self.record is not None else np.zeros((0, 2))
             extra = dict(b=self.solver.b1.x.array.copy(), b_dofs=self.solver.V.tabulate_dof_coordinates()[:, :2],
                          mesh_contour=contour)
+            if self._flux_start is not None:
+                fs = self._flux_start
+                extra.update(flux_points=fs.values.points, flux_grad_b=fs.values.values,
+                             flux_abs_integral=fs.abs_integral)
         np.savez(Path(path), psi=self.psi, t=self.t, steps=self.steps,
                  grid=np.array([g.x0, g.y0, g.h, g.nx, g.ny]), **extra)
 
@@ -323,6 +439,9 @@ class FEStepper:
                 self.solver.b.x.array[:] = z["b"][idx]
                 if dist.max() > 1e-8:
                     log.warning("fe: resumed b by nearest dof (mesh differs by %.3g)", dist.max())
+                if "flux_points" in z:
+                    self._flux_start = FluxAtStart(BoundaryValues(z["flux_points"].copy(), z["flux_grad_b"].copy()),
+                                                   float(z["flux_abs_integral"]))
         self._contour_cache = None
 
     # --- the stages -------------------------------------------------------------------------------------------
@@ -374,16 +493,24 @@ class FEStepper:
             np.clip(self.psi, -lim, lim, out=self.psi)
         self._contour_cache = None
 
-    def _accept(self, trial: Trial, transfer: TransferInfo | None, dt: float, contour: NDArray[np.float64]) -> None:
-        p, fl = self.params, trial.flux
+    def _accept(self, newton: NewtonInfo | None, fl: BoundaryFlux | None, speed: BoundarySpeed,
+                transfer: TransferInfo | None, dt: float, contour: NDArray[np.float64],
+                start: tuple[BoundarySpeed, float] | None = None) -> None:
+        """Record the accepted step; ``start`` (the speed at t^n and its flux integral) for the Heun step,
+        whose rates are the averages of the two stages."""
+        p = self.params
         flux_abs = fl.abs_integral if fl is not None else 0.0
-        rec = StepRecord(dt=dt, maxV=float(np.abs(trial.speed.V).max()),
-                         area_rate=area_rate(p, trial.speed.perimeter, flux_abs), mesh_contour=contour,
+        rate = area_rate(p, speed.perimeter, flux_abs)
+        maxV = float(np.abs(speed.V).max())
+        if start is not None:
+            rate = 0.5 * (rate + area_rate(p, start[0].perimeter, start[1]))
+            maxV = max(maxV, float(np.abs(start[0].V).max()))
+        rec = StepRecord(dt=dt, maxV=maxV, area_rate=rate, mesh_contour=contour,
                          flux_integral=flux_abs if fl is not None else None)
         if self.solver is not None:
             s = self.solver
             M, A = s.mass(), s.area
-            rec.mass, rec.cells, rec.newton_its = M, s.cell_mesh.num_cells, trial.newton.iterations
+            rec.mass, rec.cells, rec.newton_its = M, s.cell_mesh.num_cells, newton.iterations
             if self._mesh_prev is not None:
                 A0, M0 = self._mesh_prev
                 rec.mass_balance = (M - M0) / dt - mass_rate(p, fl.integral, (A - A0) / dt, M)

@@ -6,7 +6,9 @@ Run ``python -m fem_cell.fe.verify`` to print the tables of ``docs/fe_solver.md`
 * :func:`moving_disk_errors`: :class:`~fem_cell.fe.exact.ShrinkingDisk` on its
   prescribed circle ``R(t)``, remeshed every step, b transferred each time.
 * :func:`flux_free_circle_errors`: the whole FE stepper with ``terms`` without
-  ``"flux"`` against the ODE ``R' = A - C2/R``, ``xc' = B``.
+  ``"flux"`` against the ODE ``R' = A - C2/R``, ``xc' = B``;
+* :func:`flux_free_circle_dt`: the same at fixed h and a ladder of fixed steps (the order in time
+  of ``method.fe.coupling``).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from .meshing import mesh_polygon
 from .exact import ShrinkingDisk, circle, radial_steady
 
 __all__ = ["Errors", "l2_error", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
-           "observed_rate", "table"]
+           "DtRun", "flux_free_circle_dt", "observed_rate", "table"]
 
 
 class Errors(NamedTuple):
@@ -129,12 +131,8 @@ def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, s
     return out
 
 
-def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5) -> tuple[float, float, int, float]:
-    """The FE stepper on the flux-free circle (R0 = 0.5) against the ODE.
-
-    Returns ``(|R - R_ode|, |xc - xc_ode|, steps, seconds)`` at ``T``, with
-    ``R = sqrt(area / pi)`` of the zero-contour polygon.
-    """
+def _flux_free_circle(h: float, T: float, fe: dict, dt: float | None = None):
+    """The FE stepper on the flux-free circle (R0 = 0.5) run to ``T``; returns ``(stepper, R_ode, xc_ode, s)``."""
     from scipy.integrate import solve_ivp
 
     from ..model import protrusion_coefficients
@@ -143,14 +141,13 @@ def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5) -> tuple
 
     sc = scene_from_dict({
         "model": {"terms": ["protrusion", "curvature"]}, "shape": {"kind": "circle", "radius": 0.5},
-        "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h}, "time": {"T": T},
-        "method": {"name": "fe", "fe": {"cfl": cfl}}, "output": {"fields": False, "plots": False}})
+        "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h}, "time": {"T": T, "dt": dt},
+        "method": {"name": "fe", "fe": fe}, "output": {"fields": False, "plots": False}})
     start = time.perf_counter()
     st = FEStepper(sc)
-    dt = st.suggested_dt()
+    step = dt or st.suggested_dt()
     while st.t < T - 1e-12:
-        st.advance(min(dt, T - st.t))
-    d = st.diagnostics()
+        st.advance(min(step, T - st.t))
     p = sc.params
 
     def rhs(t, y):
@@ -158,8 +155,46 @@ def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5) -> tuple
         return [A - p.C2 / y[0], B]
 
     sol = solve_ivp(rhs, (0.0, T), [0.5, 0.0], rtol=1e-12, atol=1e-12)
-    return (abs(math.sqrt(d["area"] / math.pi) - sol.y[0, -1]), abs(d["xc"] - sol.y[1, -1]), st.steps,
-            time.perf_counter() - start)
+    return st, sol.y[0, -1], sol.y[1, -1], time.perf_counter() - start
+
+
+def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5) -> tuple[float, float, int, float]:
+    """The FE stepper on the flux-free circle (R0 = 0.5) against the ODE.
+
+    Returns ``(|R - R_ode|, |xc - xc_ode|, steps, seconds)`` at ``T``, with
+    ``R = sqrt(area / pi)`` of the zero-contour polygon.
+    """
+    st, R_ode, x_ode, sec = _flux_free_circle(h, T, {"cfl": cfl})
+    d = st.diagnostics()
+    return abs(math.sqrt(d["area"] / math.pi) - R_ode), abs(d["xc"] - x_ode), st.steps, sec
+
+
+class DtRun(NamedTuple):
+    """One run of a time-step refinement at fixed h: the step, R and xc at T, their ODE errors, steps, seconds."""
+
+    dt: float
+    R: float
+    xc: float
+    err_R: float
+    err_xc: float
+    steps: int
+    seconds: float
+
+
+def flux_free_circle_dt(h: float, dts, coupling: str, T: float = 0.1, reinit_every: int = 5) -> list[DtRun]:
+    """The flux-free circle at fixed ``h`` and fixed steps ``dts`` (cfl 1, so no step is shortened).
+
+    psi is reinitialised every ``reinit_every * dts[0] / dt`` steps, i.e. at the same times on every
+    level, so that the differences between levels are the time error alone.
+    """
+    out = []
+    for dt in dts:
+        J = max(1, round(reinit_every * dts[0] / dt))
+        st, R_ode, x_ode, sec = _flux_free_circle(h, T, {"cfl": 1.0, "reinit_every": J, "coupling": coupling}, dt)
+        d = st.diagnostics()
+        R = math.sqrt(d["area"] / math.pi)
+        out.append(DtRun(dt, R, d["xc"], R - R_ode, d["xc"] - x_ode, st.steps, sec))
+    return out
 
 
 def observed_rate(hs, errs) -> float:
@@ -197,11 +232,53 @@ MOVING_CASES = (
 )
 
 
+#: Orders in time: the flux-free circle's steps (h = 1/30, T = 0.1) and the moving disk's step counts
+#: over t = 0.3 -> 0.5 (P2 curved, h = 0.05).
+TIME_DTS = (0.004, 0.002, 0.001, 0.0005)
+DISK_NSTEPS = (4, 8, 16, 32)
+
+
+def time_tables() -> str:
+    """Markdown tables of the time-step refinement at fixed h (``python -m fem_cell.fe.verify --time``)."""
+    lines = ["**Flux-free circle, h = 1/30, T = 0.1, fixed dt (cfl 1), reinitialised at the same times**", "",
+             "| coupling | dt | steps | R | xc | err R (ODE) | err xc (ODE) | d R | d xc | s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in ("first", "second"):
+        runs = flux_free_circle_dt(1 / 30, TIME_DTS, c)
+        for i, r in enumerate(runs):
+            d = ("", "") if i == 0 else (f"{r.R - runs[i - 1].R:+.3e}", f"{r.xc - runs[i - 1].xc:+.3e}")
+            lines.append(f"| {c} | {r.dt:g} | {r.steps} | {r.R:.8f} | {r.xc:.8f} | {r.err_R:+.3e} | {r.err_xc:+.3e} | "
+                         f"{d[0]} | {d[1]} | {r.seconds:.1f} |")
+        dx = [abs(b.xc - a.xc) for a, b in zip(runs, runs[1:])]
+        lines.append(f"| {c}: order of d xc | {observed_rate(TIME_DTS[1:], dx):.2f} | | | | | | | | |")
+    cols = ("b_l2", "flux_max", "flux_rms", "flux_int")
+    dts = [0.2 / n for n in DISK_NSTEPS]
+    for scheme in ("bdf1", "bdf2"):
+        rows = [moving_disk_errors(0.05, n, 2, 2, scheme) for n in DISK_NSTEPS]
+        lines += ["", f"**Shrinking disk t = 0.3 -> 0.5, P2 curved, mesh 0.05 ({rows[0].cells} cells), {scheme}, "
+                      "fixed mesh size, dt refined**", "",
+                  "| dt | " + " | ".join(f"{c} | rate" for c in cols) + " | s |", "|---" * (2 + 2 * len(cols)) + "|"]
+        for i, r in enumerate(rows):
+            cells = []
+            for c in cols:
+                v = getattr(r, c)
+                rate = "" if i == 0 else f"{math.log(getattr(rows[i - 1], c) / v) / math.log(dts[i - 1] / dts[i]):.2f}"
+                cells.append(f"{v:.3e} | {rate}")
+            lines.append(f"| {dts[i]:g} | " + " | ".join(cells) + f" | {r.seconds:.1f} |")
+        lines.append("| lsq rate | " + " | ".join(f"| {observed_rate(dts, [getattr(r, c) for r in rows]):.2f}"
+                                                for c in cols) + " | |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="drop the finest level")
     ap.add_argument("--circle-only", action="store_true", help="only the flux-free circle table")
+    ap.add_argument("--time", action="store_true", help="only the orders in dt at fixed h (method.fe.coupling)")
     args = ap.parse_args(argv)
+    if args.time:
+        print(time_tables())
+        return
     print("**Flux-free circle through the FE stepper, T = 0.2, cfl = 0.5, vs the ODE**\n")
     print("| h | steps | err R | rate | err xc | rate | s |\n|---|---|---|---|---|---|---|")
     prev = None

@@ -231,6 +231,10 @@ class SemiImplicitCurvature:
             rhs = rhs - v * godunov_norm(psi, v, g.h)
         return rhs
 
+    def solve(self, r: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(I - dt C2 L)^{-1} r`` for a grid field ``r`` (the preconditioner of :meth:`step`)."""
+        return self._solver.solve(np.asarray(r, dtype=float))
+
     def _increment(self, psi, V_rest):
         """``(I - dt C2 L)^{-1} dt E(psi)``: one preconditioned explicit increment."""
         return self._solver.solve(self.dt * self.explicit_rhs(psi, V_rest))

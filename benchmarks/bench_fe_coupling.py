@@ -1,0 +1,123 @@
+"""First- against second-order time coupling of the FE step (``method.fe.coupling``).
+
+Two measurements, each printing a markdown table:
+
+``--settled``
+    The circle in a 3 x 3 window that follows it (h = 1/30, mesh 0.05) to T = 1.5 at fixed steps
+    ``time.dt`` (cfl 1, so no step is shortened); the means of area, perimeter and vx over
+    t in [1, 1.5] (the settled, traveling state) and their differences between consecutive dt: the
+    self-convergence in dt at fixed h, whose slope is the order in time.
+``--circle``
+    The circle scene (``demos/scenes/circle.toml``, T = 0.5556) at the default dt of a cfl ladder for
+    both couplings, against a reference run at the same h and mesh (second order, cfl 0.0625): the time
+    error of area, perimeter and xc at T against the CPU time (the same process runs all, one after
+    the other, so the times are comparable with each other only).
+
+Run::
+
+    .venv/bin/python benchmarks/bench_fe_coupling.py --settled   # about 10 min
+    .venv/bin/python benchmarks/bench_fe_coupling.py --circle    # about 10 min
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import fem_cell  # noqa: F401  (runtime settings first)
+from fem_cell.scene import load_scene
+
+SCENE = Path(__file__).resolve().parent.parent / "demos" / "scenes" / "circle.toml"
+
+
+def _run(overrides: list[str]) -> tuple[Path, float, dict]:
+    from fem_cell.methods import make_stepper
+    from fem_cell.timeloop import run
+
+    sc = load_scene(SCENE, overrides + ["output.fields=false", "output.plots=false"])
+    out = Path(tempfile.mkdtemp(prefix="fepipe_bench_"))
+    t0 = time.process_time()
+    summary = run(sc, make_stepper(sc), out, progress=False)
+    return out, time.process_time() - t0, summary
+
+
+def _window_means(csv_path: Path, t0: float = 1.0) -> dict[str, float]:
+    with open(csv_path) as f:
+        rows = [r for r in csv.DictReader(f) if float(r["t"]) >= t0]
+    t = np.array([float(r["t"]) for r in rows])
+    out = {}
+    for k in ("area", "perimeter", "xc"):
+        y = np.array([float(r[k]) for r in rows])
+        out[k] = float(np.trapz(y, t) / (t[-1] - t[0]))
+    xc = np.array([float(r["xc"]) for r in rows])
+    out["vx"] = float(np.polyfit(t, xc, 1)[0])  # least-squares slope of xc(t) over the window
+    return out
+
+
+def settled(dts=(0.004, 0.002, 0.001, 0.0005), couplings=("first", "second")) -> str:
+    base = ["grid.extent=[-1.5, 1.5, -1.5, 1.5]", "grid.follow=true", "time.T=1.5", "method.fe.cfl=1.0"]
+    lines = ["| coupling | dt | steps | CPU s | area | perimeter | vx | d area | d perimeter | d vx |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    rates = []
+    for c in couplings:
+        prev, diffs = None, []
+        for dt in dts:
+            out, cpu, s = _run(base + [f"time.dt={dt}", f"method.fe.coupling=\"{c}\""])
+            m = _window_means(out / "diagnostics.csv")
+            d = ["", "", ""] if prev is None else [f"{m[k] - prev[k]:+.3e}" for k in ("area", "perimeter", "vx")]
+            if prev is not None:
+                diffs.append([abs(m[k] - prev[k]) for k in ("area", "perimeter", "vx")])
+            lines.append(f"| {c} | {dt:g} | {s['steps']} | {cpu:.1f} | {m['area']:.7f} | {m['perimeter']:.7f} | "
+                         f"{m['vx']:.6f} | " + " | ".join(d) + " |")
+            print(lines[-1], flush=True)
+            prev = m
+        diffs = np.array(diffs)
+        r = [np.polyfit(np.log(dts[1:]), np.log(diffs[:, j]), 1)[0] for j in range(3)]
+        rates.append(f"{c}: order in dt (slope of the differences) area {r[0]:.2f}, perimeter {r[1]:.2f}, "
+                     f"vx {r[2]:.2f}")
+    return "\n".join(lines + [""] + rates)
+
+
+def circle(cfls=(0.5, 0.25, 0.125), ref_cfl=0.0625) -> str:
+    def final(out):
+        with open(out / "diagnostics.csv") as f:
+            last = list(csv.DictReader(f))[-1]
+        return {k: float(last[k]) for k in ("area", "perimeter", "xc")}
+
+    out, cpu_ref, s_ref = _run([f"method.fe.cfl={ref_cfl}", "method.fe.coupling=\"second\""])
+    ref = final(out)
+    lines = [f"reference: second order, cfl {ref_cfl}, {s_ref['steps']} steps, {cpu_ref:.0f} s CPU: "
+             f"area {ref['area']:.7f}, perimeter {ref['perimeter']:.7f}, xc {ref['xc']:.7f}", "",
+             "| coupling | cfl | steps | CPU s | err area | err perimeter | err xc | max rel err |",
+             "|---|---|---|---|---|---|---|---|"]
+    print(lines[0], flush=True)
+    for c in ("first", "second"):
+        for cfl in cfls:
+            out, cpu, s = _run([f"method.fe.cfl={cfl}", f"method.fe.coupling=\"{c}\""])
+            v = final(out)
+            e = {k: (v[k] - ref[k]) / ref[k] for k in v}
+            lines.append(f"| {c} | {cfl:g} | {s['steps']} | {cpu:.1f} | {e['area']:+.2e} | {e['perimeter']:+.2e} | "
+                         f"{e['xc']:+.2e} | {max(abs(x) for x in e.values()):.2e} |")
+            print(lines[-1], flush=True)
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--settled", action="store_true")
+    ap.add_argument("--circle", action="store_true")
+    args = ap.parse_args()
+    if args.settled:
+        print(settled())
+    if args.circle:
+        print(circle())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""The time coupling of the FE step (``method.fe.coupling``): first order (Lie) and second order (Heun).
+
+Orders in dt at fixed h, each from a time-step ladder at fixed grid and mesh, by the least-squares slope
+of the differences between consecutive levels (self-convergence: the spatial error is the same on every
+level and cancels). The measured tables are in ``docs/fe_solver.md`` (``python -m fem_cell.fe.verify
+--time``; the settled state: ``benchmarks/bench_fe_coupling.py --settled``).
+"""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from fem_cell.fe.verify import DISK_NSTEPS, TIME_DTS, flux_free_circle_dt, moving_disk_errors, observed_rate
+
+
+def _xc_order(runs):
+    dts = [r.dt for r in runs]
+    return observed_rate(dts[1:], [abs(b.xc - a.xc) for a, b in zip(runs, runs[1:])])
+
+
+def test_flux_free_circle_second_order_in_dt():
+    """Heun for the whole step: the centroid converges at order >= 2 in dt (measured 5.1 over dt = 4e-3 ..
+    5e-4 at h = 1/30: the differences 1.8e-4, 2.1e-5, 1.4e-7 fall faster than dt^2). The radius's time error
+    is below the contour's grid-scale noise at this h: its differences stay under 3e-5 (measured), against the
+    O(h^2) spatial error of 3e-4 that every level shares."""
+    runs = flux_free_circle_dt(1 / 30, TIME_DTS, "second")
+    rate = _xc_order(runs)
+    assert rate >= 2 - 0.2, f"second-order coupling: xc order in dt {rate:.2f}; {runs}"
+    assert max(abs(b.R - a.R) for a, b in zip(runs, runs[1:])) < 5e-5, runs
+    assert abs(runs[-1].err_xc) < 3e-4 and abs(runs[-1].err_R) < 5e-4  # the spatial error at h = 1/30
+
+
+@pytest.mark.slow
+def test_flux_free_circle_first_order_in_dt():
+    """The Lie coupling (the speed of t^n over the whole step) is first order in dt: measured 1.04."""
+    runs = flux_free_circle_dt(1 / 30, TIME_DTS, "first")
+    rate = _xc_order(runs)
+    assert 1 - 0.2 <= rate <= 1 + 0.3, f"first-order coupling: xc order in dt {rate:.2f}; {runs}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme, order", [("bdf2", 2), ("bdf1", 1)])
+def test_moving_disk_order_in_dt(scheme, order):
+    """The exact shrinking disk, P2 on curved meshes of size 0.05 built on R(t_{n+1}) every step (the b solve
+    of the second-order coupling: BDF2 on the geometry at the new time level), dt = 0.2/4 ... 0.2/32.
+    Measured rates in dt: BDF2 b 2.06, flux integral 2.14; BDF1 0.95 and 0.90."""
+    rows = [moving_disk_errors(0.05, n, 2, 2, scheme) for n in DISK_NSTEPS]
+    dts = [0.2 / n for n in DISK_NSTEPS]
+    for field in ("b_l2", "flux_int"):
+        rate = observed_rate(dts, [getattr(r, field) for r in rows])
+        assert rate >= order - 0.2, f"{scheme} {field}: rate in dt {rate:.2f}; {rows}"
+
+
+def _settled_means(out):
+    with open(out / "diagnostics.csv") as f:
+        rows = [r for r in csv.DictReader(f) if float(r["t"]) >= 1.0]
+    t = np.array([float(r["t"]) for r in rows])
+    return {k: float(np.trapz([float(r[k]) for r in rows], t) / (t[-1] - t[0])) for k in ("area", "perimeter")}
+
+
+@pytest.mark.slow
+def test_settled_state_second_order_in_dt(tmp_path):
+    """The circle in a following 3 x 3 window (h = 1/30, mesh 0.05) to T = 1.5: the means of area and
+    perimeter over t in [1, 1.5] at dt = 4e-3, 2e-3, 1e-3, 5e-4 converge at order >= 2 (the table in
+    docs/fe_solver.md, benchmarks/bench_fe_coupling.py --settled)."""
+    from fem_cell.methods import make_stepper
+    from fem_cell.scene import load_scene
+    from fem_cell.timeloop import run
+
+    from conftest import SCENES
+
+    dts = TIME_DTS
+    means = []
+    for dt in dts:
+        sc = load_scene(SCENES / "circle.toml", ["grid.extent=[-1.5, 1.5, -1.5, 1.5]", "grid.follow=true",
+                                                 "time.T=1.5", "method.fe.cfl=1.0", f"time.dt={dt}",
+                                                 "method.fe.coupling=\"second\"", "output.fields=false",
+                                                 "output.plots=false"])
+        run(sc, make_stepper(sc), tmp_path / f"dt{dt}", progress=False)
+        means.append(_settled_means(tmp_path / f"dt{dt}"))
+    for k in ("area", "perimeter"):
+        d = [abs(b[k] - a[k]) for a, b in zip(means, means[1:])]
+        rate = observed_rate(dts[1:], d)
+        assert rate >= 2 - 0.2, f"settled {k}: order in dt {rate:.2f}; differences {d}"
+
+
+def test_second_order_step_with_b_runs_and_resumes(tmp_path):
+    """With the flux term: b by BDF2 on the predicted domain; the flux of the accepted b is kept for the next
+    step's start and survives a checkpoint."""
+    from fem_cell.fe import load_stepper, make_stepper
+    from fem_cell.scene import scene_from_dict
+
+    sc = scene_from_dict({"shape": {"kind": "circle", "radius": 0.5}, "grid": {"extent": [-1.0, 2.0, -1.0, 1.0],
+                          "h": 1 / 20}, "time": {"T": 0.02}, "method": {"name": "fe", "fe": {"coupling": "second"}},
+                          "output": {"fields": False, "plots": False}})
+    st = make_stepper(sc)
+    assert st.solver.scheme == "bdf2"
+    dt = st.suggested_dt()
+    rows = []
+    while st.t < 0.02 - 1e-12:
+        st.advance(min(dt, 0.02 - st.t))
+        rows.append(st.diagnostics())
+    assert st._flux_start is not None and np.all(st._flux_start.values.values > 0)
+    assert 0.1 < rows[-1]["flux_integral"] < 1.0 and rows[-1]["newton_its"] <= 4
+    # dA/dt against the exact area rate averaged over the two stages: small next to dA/dt ~ -2
+    assert max(abs(r["area_balance"]) for r in rows[1:]) < 0.15
+    st.save_state(tmp_path / "ck.npz")
+    st2 = load_stepper(sc, tmp_path / "ck.npz")
+    assert np.array_equal(st2._flux_start.values.points, st._flux_start.values.points)
+    st2.advance(dt)
+    assert st2.t > st.t and np.isfinite(st2.diagnostics()["area"])
