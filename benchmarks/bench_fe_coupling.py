@@ -3,9 +3,9 @@
 Two measurements, each printing a markdown table:
 
 ``--settled``
-    The circle in a 3 x 3 window that follows it (h = 1/30, mesh 0.05) to T = 1.5 at fixed steps
+    The circle in a 3 x 3 window that follows it (h = 1/20, mesh 0.075) to T = 1.2 at fixed steps
     ``time.dt`` (cfl 1, so no step is shortened); the means of area, perimeter and vx over
-    t in [1, 1.5] (the settled, traveling state) and their differences between consecutive dt: the
+    t in [0.9, 1.2] (the settled, traveling state) and their differences between consecutive dt: the
     self-convergence in dt at fixed h, whose slope is the order in time.
 ``--circle``
     The circle scene (``demos/scenes/circle.toml``, T = 0.5556) at the default dt of a cfl ladder for
@@ -13,10 +13,13 @@ Two measurements, each printing a markdown table:
     error of area, perimeter and xc at T against the CPU time (the same process runs all, one after
     the other, so the times are comparable with each other only).
 
+The sizes are small because the machine they were measured on was shared by many jobs; ``--h`` and
+``--mesh`` change the settled runs' resolution.
+
 Run::
 
-    .venv/bin/python benchmarks/bench_fe_coupling.py --settled   # about 10 min
-    .venv/bin/python benchmarks/bench_fe_coupling.py --circle    # about 10 min
+    .venv/bin/python benchmarks/bench_fe_coupling.py --settled   # about 2 min CPU
+    .venv/bin/python benchmarks/bench_fe_coupling.py --circle    # about 2 min CPU
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ import fem_cell  # noqa: F401  (runtime settings first)
 from fem_cell.scene import load_scene
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "scenes" / "circle.toml"
+#: The settled runs: the circle in a 3 x 3 window that follows it, to T = 1.2, no step shortened.
+SETTLED = ["grid.extent=[-1.5, 1.5, -1.5, 1.5]", "grid.follow=true", "time.T=1.2", "method.fe.cfl=1.0",
+           "grid.h=0.05", "method.fe.mesh_size=0.075"]
 
 
 def _run(overrides: list[str]) -> tuple[Path, float, dict]:
@@ -47,7 +53,7 @@ def _run(overrides: list[str]) -> tuple[Path, float, dict]:
     return out, time.process_time() - t0, summary
 
 
-def _window_means(csv_path: Path, t0: float = 1.0) -> dict[str, float]:
+def _window_means(csv_path: Path, t0: float = 0.9) -> dict[str, float]:
     with open(csv_path) as f:
         rows = [r for r in csv.DictReader(f) if float(r["t"]) >= t0]
     t = np.array([float(r["t"]) for r in rows])
@@ -60,8 +66,8 @@ def _window_means(csv_path: Path, t0: float = 1.0) -> dict[str, float]:
     return out
 
 
-def settled(dts=(0.004, 0.002, 0.001, 0.0005), couplings=("first", "second")) -> str:
-    base = ["grid.extent=[-1.5, 1.5, -1.5, 1.5]", "grid.follow=true", "time.T=1.5", "method.fe.cfl=1.0"]
+def settled(dts=(0.006, 0.003, 0.0015), couplings=("first", "second"), h: float = 1 / 20, mesh: float = 0.075) -> str:
+    base = SETTLED[:4] + [f"grid.h={h!r}", f"method.fe.mesh_size={mesh!r}"]
     lines = ["| coupling | dt | steps | CPU s | area | perimeter | vx | d area | d perimeter | d vx |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     rates = []
@@ -84,7 +90,7 @@ def settled(dts=(0.004, 0.002, 0.001, 0.0005), couplings=("first", "second")) ->
     return "\n".join(lines + [""] + rates)
 
 
-def circle(cfls=(0.5, 0.25, 0.125), ref_cfl=0.0625) -> str:
+def circle(cfls=(0.5, 0.25), ref_cfl=0.125) -> str:
     def final(out):
         with open(out / "diagnostics.csv") as f:
             last = list(csv.DictReader(f))[-1]
@@ -112,9 +118,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settled", action="store_true")
     ap.add_argument("--circle", action="store_true")
+    ap.add_argument("--h", type=float, default=1 / 20, help="grid spacing of the settled runs")
+    ap.add_argument("--mesh", type=float, default=0.075, help="mesh size of the settled runs")
     args = ap.parse_args()
     if args.settled:
-        print(settled())
+        print(settled(h=args.h, mesh=args.mesh))
     if args.circle:
         print(circle())
 

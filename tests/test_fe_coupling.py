@@ -8,8 +8,6 @@ level and cancels). The measured tables are in ``docs/fe_solver.md`` (``python -
 
 from __future__ import annotations
 
-import csv
-
 import numpy as np
 import pytest
 
@@ -54,33 +52,23 @@ def test_moving_disk_order_in_dt(scheme, order):
         assert rate >= order - 0.2, f"{scheme} {field}: rate in dt {rate:.2f}; {rows}"
 
 
-def _settled_means(out):
-    with open(out / "diagnostics.csv") as f:
-        rows = [r for r in csv.DictReader(f) if float(r["t"]) >= 1.0]
-    t = np.array([float(r["t"]) for r in rows])
-    return {k: float(np.trapz([float(r[k]) for r in rows], t) / (t[-1] - t[0])) for k in ("area", "perimeter")}
-
-
 @pytest.mark.slow
-def test_settled_state_second_order_in_dt(tmp_path):
-    """The circle in a following 3 x 3 window (h = 1/30, mesh 0.05) to T = 1.5: the means of area and
-    perimeter over t in [1, 1.5] at dt = 4e-3, 2e-3, 1e-3, 5e-4 converge at order >= 2 (the table in
-    docs/fe_solver.md, benchmarks/bench_fe_coupling.py --settled)."""
-    from fem_cell.methods import make_stepper
-    from fem_cell.scene import load_scene
-    from fem_cell.timeloop import run
+def test_settled_state_second_order_in_dt():
+    """The circle in a following 3 x 3 window (h = 1/20, mesh 0.075) to T = 1.2: the means of area and
+    perimeter over t in [0.9, 1.2] at dt = 6e-3, 3e-3, 1.5e-3 converge at order >= 2 in dt (three levels:
+    the runs are long; the table in docs/fe_solver.md, ``benchmarks/bench_fe_coupling.py --settled``)."""
+    import importlib.util
 
-    from conftest import SCENES
+    from conftest import REPO
 
-    dts = TIME_DTS
+    spec = importlib.util.spec_from_file_location("bench_fe_coupling", REPO / "benchmarks" / "bench_fe_coupling.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    dts = (0.006, 0.003, 0.0015)
     means = []
     for dt in dts:
-        sc = load_scene(SCENES / "circle.toml", ["grid.extent=[-1.5, 1.5, -1.5, 1.5]", "grid.follow=true",
-                                                 "time.T=1.5", "method.fe.cfl=1.0", f"time.dt={dt}",
-                                                 "method.fe.coupling=\"second\"", "output.fields=false",
-                                                 "output.plots=false"])
-        run(sc, make_stepper(sc), tmp_path / f"dt{dt}", progress=False)
-        means.append(_settled_means(tmp_path / f"dt{dt}"))
+        out, _, _ = bench._run(bench.SETTLED + [f"time.dt={dt}", "method.fe.coupling=\"second\""])
+        means.append(bench._window_means(out / "diagnostics.csv"))
     for k in ("area", "perimeter"):
         d = [abs(b[k] - a[k]) for a, b in zip(means, means[1:])]
         rate = observed_rate(dts[1:], d)

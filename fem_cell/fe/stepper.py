@@ -53,7 +53,7 @@ from ..levelset.geometry import area_subcell
 from ..levelset.grid import Grid
 from ..levelset.window import recenter
 from ..model import area_rate, mass_rate, protrusion_coefficients
-from ..scene import Scene
+from ..scene import SCHEMA, Scene
 from ..shapes import polygon_area, polygon_centroid, polygon_perimeter
 from ..stages import StageTimer
 from .actin import ActinSolver, NewtonInfo
@@ -116,7 +116,7 @@ class FEOptions:
 
 
 #: The time couplings of the step (``method.fe.coupling``).
-COUPLINGS = ("first", "second")
+COUPLINGS = SCHEMA["method.fe"]["coupling"].choices
 
 
 class Trial(NamedTuple):

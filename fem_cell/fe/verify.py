@@ -141,7 +141,7 @@ def _flux_free_circle(h: float, T: float, fe: dict, dt: float | None = None):
 
     sc = scene_from_dict({
         "model": {"terms": ["protrusion", "curvature"]}, "shape": {"kind": "circle", "radius": 0.5},
-        "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h}, "time": {"T": T, "dt": dt},
+        "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h}, "time": {"T": T, **({"dt": dt} if dt else {})},
         "method": {"name": "fe", "fe": fe}, "output": {"fields": False, "plots": False}})
     start = time.perf_counter()
     st = FEStepper(sc)
