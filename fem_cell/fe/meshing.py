@@ -308,7 +308,7 @@ def mesh_polygon(
     order: int = 1,
     algorithm: int = 6,
     smoothing: int = 1,
-    boundary: str = "discrete",
+    boundary: str = "geo",
 ) -> CellMesh:
     """Triangle mesh of the region inside a closed polygon.
 
@@ -331,9 +331,11 @@ def mesh_polygon(
         (Frontal-Delaunay; Delaunay: 28 to 32 at 20 % less time without it). The curved P2 flux needs
         it: without it the pointwise flux of the disk at rest converged at rate 1.76 instead of 2
         (h = 0.1 ... 0.0125).
-    boundary : {"discrete", "geo"}
-        How the polygon is handed to gmsh (:func:`gmsh_triangulate`); the same mesh either way,
-        ``"discrete"`` with three API calls instead of about three per vertex.
+    boundary : {"geo", "discrete"}
+        How the polygon is handed to gmsh (:func:`gmsh_triangulate`). ``"discrete"`` takes three API
+        calls instead of about three per vertex (10-30 % of gmsh's time) and gives meshes of the same
+        size and quality, but not always the same mesh (the traveling solver's disk mesh differs), so the
+        default stays ``"geo"`` and the FE stepper asks for ``"discrete"``.
 
     Returns
     -------

@@ -72,6 +72,8 @@ log = logging.getLogger(__name__)
 #: gmsh smoothing passes by geometry order: none for straight meshes (half of gmsh's time; smallest angle
 #: 33 instead of 38 degrees), one for curved P2 meshes, whose pointwise flux needs it (docs/performance.md).
 MESH_SMOOTHING = {1: 0, 2: 1}
+#: How the stepper hands its polygons to gmsh: as a discrete curve (fewer API calls; docs/performance.md).
+MESH_BOUNDARY = "discrete"
 
 #: Stages timed by :meth:`FEStepper.stage_times`.
 STAGES = ("contour", "mesh", "transfer", "newton", "flux", "boundary", "extension", "eno", "reinit", "output",
@@ -432,7 +434,8 @@ class FEStepper:
             self.t, self.steps = float(z["t"]), int(z["steps"])
             if self.solver is not None and "b" in z and len(z["mesh_contour"]):
                 rb = resample_polygon(z["mesh_contour"], o.mesh_size, thin=0.25 * self.h)
-                self.solver.set_mesh(mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order]))
+                self.solver.set_mesh(mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order],
+                                                  boundary=MESH_BOUNDARY))
                 x = self.solver.V.tabulate_dof_coordinates()[:, :2]
                 dist, idx = cKDTree(z["b_dofs"]).query(x)
                 self.solver.b1.x.array[:] = z["b"][idx]
@@ -458,7 +461,8 @@ class FEStepper:
             return None
         with self.timer("mesh"):
             o = self.opts
-            cm = mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order])
+            cm = mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order],
+                              boundary=MESH_BOUNDARY)
         with self.timer("transfer"):
             return self.solver.set_mesh(cm)
 
