@@ -275,7 +275,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--quick", action="store_true", help="drop the finest level")
     ap.add_argument("--circle-only", action="store_true", help="only the flux-free circle table")
     ap.add_argument("--time", action="store_true", help="only the orders in dt at fixed h (method.fe.coupling)")
+    ap.add_argument("--cfl", action="store_true", help="only the flux-free circle at cfl 0.5, 0.75, 1 (both couplings)")
     args = ap.parse_args(argv)
+    if args.cfl:
+        print("| coupling | cfl | steps | err R | err xc |\n|---|---|---|---|---|")
+        for c in ("first", "second"):
+            for cfl in (0.5, 0.75, 1.0):
+                st, R_ode, x_ode, _ = _flux_free_circle(1 / 30, 0.2, {"cfl": cfl, "coupling": c})
+                d = st.diagnostics()
+                print(f"| {c} | {cfl:g} | {st.steps} | {math.sqrt(d['area'] / math.pi) - R_ode:+.3e} | "
+                      f"{d['xc'] - x_ode:+.3e} |")
+        return
     if args.time:
         print(time_tables())
         return
