@@ -158,7 +158,12 @@ def cmd_study(args: argparse.Namespace) -> int:
         raise SceneError(f"fem-cell study: unknown study {args.name!r}; available: {', '.join(names) or 'none'}")
     scene = _scene(args)
     out = Path(args.out or f"out_study_{args.name}")
-    names[args.name](scene, out_dir=out, quick=args.quick)
+    extra = {}
+    if args.reference is not None:
+        if args.name != "work-precision":
+            raise SceneError(f"fem-cell study {args.name}: --reference applies to work-precision only")
+        extra["reference"] = args.reference
+    names[args.name](scene, out_dir=out, quick=args.quick, **extra)
     print(f"study {args.name}: outputs in {out}/")
     return 0
 
@@ -229,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_args(s)
     s.add_argument("--quick", action="store_true", help="a small, fast version (used by the tests)")
     s.add_argument("--out", help="output folder", default=None)
+    s.add_argument("--reference", choices=["traveling", "extrapolated"], default=None,
+                   help="work-precision: measure the settled state against the traveling domain (default) or "
+                        "the short-time state against the extrapolated FE P2 family")
     s.set_defaults(func=cmd_study)
 
     v = sub.add_parser("view", help="draw a run with pyvista: DIR/cell.png (last output) and DIR/crawl.gif",

@@ -74,3 +74,33 @@ def test_longtime_quick_runs_all_shapes_and_the_fixed_point(tmp_path):
     # (area 0.4928692, P2 curved, residual 1e-11); fixed-point mode converges at order 2 in h
     assert res["traveling"]["area"] == pytest.approx(0.4928692, rel=1e-3)
     assert (tmp_path / "longtime.png").exists()
+
+
+def _write_series(path, t, **cols):
+    import csv
+
+    keys = ["t", *cols]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(keys)
+        for i in range(len(t)):
+            w.writerow([t[i], *(cols[k][i] for k in cols)])
+
+
+def test_settled_state_is_exact_on_linear_data(tmp_path):
+    """Time means and the least-squares speed are exact for data linear in t, on unequal steps."""
+    import importlib
+
+    wp = importlib.import_module("fem_cell.studies.work_precision")
+    rng = np.random.default_rng(3)
+    t = np.sort(np.r_[0.0, 2.0, rng.uniform(0, 2, 40)])
+    area, perim, xc = 0.5 + 0.01 * t, 2.5 - 0.02 * t, 0.3 + 3.7 * t
+    _write_series(tmp_path / "d.csv", t, area=area, perimeter=perim, xc=xc, yc=0 * t)
+    st = wp.settled_state(tmp_path / "d.csv", "fe", 1.0)
+    t1 = t[t >= 1.0]
+    mid = 0.5 * (t1[0] + t1[-1])
+    assert st["area"] == pytest.approx(0.5 + 0.01 * mid, rel=1e-13)
+    assert st["perimeter"] == pytest.approx(2.5 - 0.02 * mid, rel=1e-13)
+    assert st["speed"] == pytest.approx(3.7, rel=1e-12)
+    with pytest.raises(ValueError, match="fewer than 3"):
+        wp.settled_state(tmp_path / "d.csv", "fe", 5.0)

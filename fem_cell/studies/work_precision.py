@@ -1,14 +1,26 @@
 """Work-precision chart: error against wall time for the FE and FD families, measured in one run.
 
-The families of the convergence study (FD at several grids, FE P1 and P2 at
-several mesh sizes) plus FE runs at other CFL numbers (the time step at a
-fixed mesh), all on the same scene, end time and machine, in one process.
-The error of a run is the largest relative error of area, perimeter and
-centroid xc at T against the Richardson-extrapolated reference of the
-convergence study. The per-stage time split of the FE runs is drawn beside
-the chart.
-"""
+Default reference: the traveling domain. Every long run settles onto it, and
+it is computed by a solver that shares no time stepping with either method:
+the fixed point of the map ``T`` of section 4 (:func:`fem_cell.traveling.run_traveling`,
+``mode="fixed-point"``), on curved P2 meshes where its integrated quantities
+converge at order 4 (``docs/traveling.md``: mesh 0.04 is within 1e-8 of the
+mesh limit). Each run starts from the scene's shape, runs in a 3 x 3 window
+that follows the cell to ``T = 1.5``, and its *settled state* is measured over
+``t`` in ``[1, 1.5]``: the mean area, the mean perimeter and the speed (the
+least-squares slope of the centroid ``x``). The error of a run is the largest
+of the three relative errors against the traveling domain's area, perimeter
+and speed ``k``.
 
+Families: FE P1 with first- and second-order coupling in time on a CFL
+ladder, FE P1 second order on an h ladder, FE P2 curved, and the FD
+reference at h = 1/15, 1/30, 1/45. All run in one process, one after the
+other, so their wall times compare.
+
+``reference="extrapolated"`` keeps the earlier chart: the error of the state
+at a short end time against the Richardson extrapolation of the FE P2 family
+of the convergence study.
+"""
 from __future__ import annotations
 
 import math
@@ -17,11 +29,12 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import SceneError
 from ..scene import Scene
-from .common import Case, markdown_table, run_case, write_rows_csv
+from .common import ACCURATE_COLUMNS, Case, markdown_table, run_case, window_extent, write_rows_csv
 from .convergence import Family, _fe_available, families, reference_values, run_families, study_scene
 
-__all__ = ["work_precision", "run_error"]
+__all__ = ["work_precision", "run_error", "settled_state", "settled_families", "REFERENCES"]
 
 #: Quantities whose relative errors make the error of a run.
 ERROR_QUANTITIES = ("area", "perimeter", "xc")
@@ -38,8 +51,21 @@ def run_error(case: Case, ref: dict[str, float]) -> float:
     return float(max(errs))
 
 
-def work_precision(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[str, Any]:
+def work_precision(scene: Scene, out_dir: str | Path, quick: bool = False,
+                   reference: str = "traveling") -> dict[str, Any]:
     """Run all families once, chart error against wall time; write CSV, PNG and markdown.
+
+    Parameters
+    ----------
+    scene : Scene
+        Model, shape and method settings (the families override grid, mesh and time step).
+    out_dir : path
+    quick : bool
+        A small version for the tests (coarse levels, a short settling window).
+    reference : {"traveling", "extrapolated"}
+        What a run's error is measured against: the traveling domain's fixed
+        point (default; the settled state of each run), or the Richardson
+        extrapolation of the FE P2 family (the state at a short end time).
 
     Returns
     -------
@@ -47,6 +73,11 @@ def work_precision(scene: Scene, out_dir: str | Path, quick: bool = False) -> di
         ``rows`` (one per run: family, settings, wall time, error) and the
         one-sentence ``verdict`` written under the chart.
     """
+    if reference not in REFERENCES:
+        raise SceneError(f"fem-cell study work-precision: --reference {reference!r} is not one of "
+                         f"{', '.join(REFERENCES)}")
+    if reference == "traveling":
+        return _work_precision_traveling(scene, Path(out_dir), quick)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sized, why = study_scene(scene, quick)
@@ -142,5 +173,218 @@ def _plot(path: Path, rows: list[dict], fams: list[Family], ref_name: str, verdi
     else:
         bx.axis("off")
     fig.text(0.01, -0.02, verdict, fontsize=9, wrap=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+# --- the settled state against the traveling domain ---------------------------------------------------------
+
+#: What a run's error can be measured against (``fem-cell study work-precision --reference``).
+REFERENCES = ("traveling", "extrapolated")
+#: End time, and the start of the window over which the settled state is averaged: by t = 1 area,
+#: perimeter and speed of the seed shapes are flat to the FE error (``docs/studies/long-time``).
+SETTLED_T, SETTLED_FROM = 1.5, 1.0
+QUICK_T, QUICK_FROM = 0.6, 0.4
+#: Half-width of the window that follows the cell (the settled cell reaches ~0.5 from its centroid).
+WINDOW_HALF = 1.5
+#: The scene key that selects the FE coupling in time, and its two schemes.
+COUPLING_KEY = "method.fe.coupling"
+#: The traveling-domain reference: fixed point of T on curved P2 meshes (order 4 in the mesh size;
+#: at 0.04 within 1e-8 of the mesh limit, docs/traveling.md).
+REFERENCE_SETTINGS = {"degree": 2, "curved": True, "mesh_size": 0.04}
+SETTLED_QUANTITIES = ("area", "perimeter", "speed")
+
+
+def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[str, Any]]]:
+    """The runs of the chart: ``(family, method, h, scene overrides)``, in the order they are run.
+
+    FE mesh size 1.5 h (0.05 at the paper's h = 1/30); ``cfl`` is the FE
+    step's advective CFL number; FD runs at its stability-bound step.
+    """
+    def fe(coupling: str, h: float, cfl: float, degree: int = 1) -> dict[str, Any]:
+        return {"method.name": "fe", "grid.h": h, "method.fe.mesh_size": 1.5 * h, "method.fe.cfl": cfl,
+                "method.fe.degree": degree, "method.fe.curved": degree == 2, COUPLING_KEY: coupling}
+
+    if quick:
+        return [("FE P1 first order", "fe", 0.1, fe("first", 0.1, 0.5)),
+                ("FE P1 second order", "fe", 0.1, fe("second", 0.1, 0.5)),
+                ("FD", "fd", 0.1, {"method.name": "fd", "grid.h": 0.1})]
+    rows = []
+    for coupling in ("first", "second"):
+        for cfl in (0.5, 0.25, 0.125):
+            rows.append((f"FE P1 {coupling} order, h = 1/30", "fe", 1 / 30, fe(coupling, 1 / 30, cfl)))
+    for h in (1 / 20, 1 / 40):
+        rows.append(("FE P1 second order, cfl 0.5", "fe", h, fe("second", h, 0.5)))
+    for cfl in (0.5, 0.25):
+        rows.append(("FE P2 curved second order, h = 1/30", "fe", 1 / 30, fe("second", 1 / 30, cfl, degree=2)))
+    for h in (1 / 15, 1 / 30, 1 / 45):
+        rows.append(("FD", "fd", h, {"method.name": "fd", "grid.h": h}))
+    return rows
+
+
+def settled_state(csv_path: str | Path, method: str, t_from: float) -> dict[str, float]:
+    """Mean area and perimeter and the speed of a run over ``t >= t_from``.
+
+    The means are time averages (trapezoidal in t, so unequal steps weigh by
+    their length); the speed is the least-squares slope of the centroid's x
+    against t over the same window. Columns: each method's accurate geometry
+    (:data:`fem_cell.studies.common.ACCURATE_COLUMNS`).
+    """
+    from ..io import read_diagnostics
+
+    d = read_diagnostics(Path(csv_path))
+    cols = ACCURATE_COLUMNS[method]
+    t = np.asarray(d["t"], float)
+    late = t >= t_from - 1e-12
+    if late.sum() < 3:
+        raise ValueError(f"{csv_path}: fewer than 3 diagnostics rows after t = {t_from:g}")
+    tl = t[late]
+    span = tl[-1] - tl[0]
+    out = {"t_from": float(tl[0]), "t_to": float(tl[-1])}
+    for q in ("area", "perimeter"):
+        out[q] = float(np.trapz(np.asarray(d[cols[q]], float)[late], tl) / span)
+    out["speed"] = float(np.polyfit(tl, np.asarray(d[cols["xc"]], float)[late], 1)[0])
+    return out
+
+
+def _traveling_reference(scene: Scene, out: Path, quick: bool) -> dict[str, float]:
+    from ..traveling import run_traveling
+
+    opts = dict(REFERENCE_SETTINGS)
+    res = run_traveling(scene.with_changes(**{"output.fields": False, "output.plots": False}), mode="fixed-point",
+                        out_dir=out / "traveling", progress=False, quick=quick, **opts)
+    if not res.converged:
+        raise RuntimeError("the traveling-domain fixed point did not converge; no reference for the chart")
+    return {"area": float(res.area), "perimeter": float(res.perimeter), "speed": float(res.k), "s0": float(res.s0)}
+
+
+def _work_precision_traveling(scene: Scene, out: Path, quick: bool) -> dict[str, Any]:
+    from ..scene import SCHEMA
+
+    sec, _, name = COUPLING_KEY.rpartition(".")
+    if name not in SCHEMA.get(sec, {}):
+        raise SceneError(f"fem-cell study work-precision: this fem_cell has no {COUPLING_KEY} key")
+    out.mkdir(parents=True, exist_ok=True)
+    T, t_from = (QUICK_T, QUICK_FROM) if quick else (SETTLED_T, SETTLED_FROM)
+    window = window_extent(scene.with_changes(**{"grid.h": 0.2 if not quick else 0.1}), WINDOW_HALF)
+    base = scene.with_changes(**{"time.T": T, "grid.extent": window, "grid.follow": True, "output.every": T})
+    ref = _traveling_reference(base, out, quick)
+    rows = []
+    for family, method, h, settings in settled_families(quick):
+        label = f"{family}_h{1 / h:.0f}_cfl{settings.get('method.fe.cfl', 0):g}".replace(" ", "_").replace(",", "")
+        label = label.replace("=", "").replace("/", "-")
+        case = run_case(base, out / "runs", label, settings)
+        row: dict[str, Any] = {"family": family, "method": method, "h": h,
+                               "cfl": settings.get("method.fe.cfl", math.nan), "steps": case.steps, "dt": case.dt,
+                               "wall_s": case.wall_s, "status": case.status}
+        if case.status == "ok":
+            st = settled_state(out / "runs" / label / "diagnostics.csv", method, t_from)
+            for q in SETTLED_QUANTITIES:
+                row[q] = st[q]
+                row[f"err_{q}"] = st[q] / ref[q] - 1.0
+            row["error"] = max(abs(row[f"err_{q}"]) for q in SETTLED_QUANTITIES)
+        else:
+            row["error"] = math.nan
+            row["message"] = case.message
+        row.update({f"time_{k}": v for k, v in case.stage_times.items()})
+        rows.append(row)
+    write_rows_csv(out / "work_precision.csv", rows)
+    verdict = _settled_verdict(rows)
+    _settled_plot(out / "work_precision.png", rows, verdict, T, t_from)
+    md = [f"# Work-precision against the traveling domain: {scene.source}\n\n",
+          f"Reference: the traveling domain's fixed point ({', '.join(f'{k} {v}' for k, v in REFERENCE_SETTINGS.items())}): "
+          f"area {ref['area']:.8g}, perimeter {ref['perimeter']:.8g}, speed k {ref['speed']:.8g}.\n\n",
+          f"Each run: the scene's shape, a {2 * WINDOW_HALF:g} x {2 * WINDOW_HALF:g} window following the cell, "
+          f"T = {T:g}; settled state over t in [{t_from:g}, {T:g}] (time-mean area and perimeter, least-squares "
+          "speed of the centroid). Error: the largest relative error of the three. Wall times: one process, one "
+          "run after the other, on the machine that ran the command.\n\n",
+          _pct_table(rows), f"\n![work-precision](work_precision.png)\n\n{verdict}\n"]
+    (out / "work_precision.md").write_text("".join(md))
+    return {"rows": rows, "verdict": verdict, "reference": ref, "reference_family": "traveling domain"}
+
+
+def _pct_table(rows: list[dict]) -> str:
+    cols = ["family", "h", "cfl", "steps", "wall_s", "err_area", "err_perimeter", "err_speed", "error", "status"]
+    head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
+
+    def cell(r: dict, c: str) -> str:
+        v = r.get(c, "")
+        if c == "h":
+            return f"1/{1 / v:.0f}"
+        if isinstance(v, float):
+            if not math.isfinite(v):
+                return "-"
+            if c.startswith("err_"):
+                return f"{v:+.3%}"
+            if c == "error":
+                return f"{v:.3%}"
+            return f"{v:.4g}"
+        return str(v)
+
+    return head + "".join("| " + " | ".join(cell(r, c) for c in cols) + " |\n" for r in rows)
+
+
+def _settled_verdict(rows: list[dict]) -> str:
+    """What the chart says, as measured: FE against FD at equal error, and the targets' levels."""
+    ok = [r for r in rows if r["status"] == "ok" and np.isfinite(r["error"])]
+    fd = sorted((r for r in ok if r["method"] == "fd"), key=lambda r: r["h"], reverse=True)
+    fe = [r for r in ok if r["method"] == "fe"]
+    parts = []
+    for f in fd:
+        better = [r for r in fe if r["error"] <= f["error"]]
+        if better:
+            r = min(better, key=lambda r: r["wall_s"])
+            parts.append(f"FD h = 1/{1 / f['h']:.0f} (error {f['error']:.2%}, {f['wall_s']:.1f} s) is matched by "
+                         f"{r['family']} (h = 1/{1 / r['h']:.0f}, cfl {r['cfl']:g}: {r['error']:.2%} in "
+                         f"{r['wall_s']:.1f} s), {f['wall_s'] / r['wall_s']:.1f}x cheaper.")
+        else:
+            parts.append(f"No FE run reached the error of FD h = 1/{1 / f['h']:.0f} ({f['error']:.2%}).")
+    for level in (1e-3, 1e-4):
+        reach = [r for r in fe if r["error"] <= level]
+        if reach:
+            r = min(reach, key=lambda r: r["wall_s"])
+            parts.append(f"Cheapest FE run within {level:.2%}: {r['family']} (h = 1/{1 / r['h']:.0f}, cfl "
+                         f"{r['cfl']:g}), {r['wall_s']:.1f} s.")
+        else:
+            parts.append(f"No FE run came within {level:.2%}.")
+    return " ".join(parts) if parts else "No run finished."
+
+
+def _settled_plot(path: Path, rows: list[dict], verdict: str, T: float, t_from: float) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True,
+                                 gridspec_kw={"width_ratios": [1.4, 1]})
+    fams = list(dict.fromkeys(r["family"] for r in rows))
+    markers = dict(zip(fams, "os^vDP*X"))
+    for fam in fams:
+        fr = sorted((r for r in rows if r["family"] == fam and r["status"] == "ok" and r["error"] > 0),
+                    key=lambda r: r["wall_s"])
+        if not fr:
+            continue
+        ax.loglog([r["wall_s"] for r in fr], [r["error"] for r in fr], marker=markers[fam], ls="-", label=fam)
+        for r in fr:
+            note = f"1/{1 / r['h']:.0f}" + (f", cfl {r['cfl']:g}" if r["method"] == "fe" else "")
+            ax.annotate(note, (r["wall_s"], r["error"]), fontsize=6, alpha=0.75, xytext=(3, 3),
+                        textcoords="offset points")
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel("max relative error (area, perimeter, speed)")
+    ax.set_title(f"settled state (t in [{t_from:g}, {T:g}]) against the traveling domain")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    ok = [r for r in rows if r["status"] == "ok"]
+    x = np.arange(len(ok))
+    for j, q in enumerate(SETTLED_QUANTITIES):
+        bx.bar(x + (j - 1) * 0.27, [100 * r[f"err_{q}"] for r in ok], width=0.27, label=q)
+    bx.axhline(0, color="k", lw=0.6)
+    bx.set_xticks(x, [f"{r['family'].split(',')[0]}\n1/{1 / r['h']:.0f}"
+                      + (f" c{r['cfl']:g}" if r["method"] == "fe" else "") for r in ok], fontsize=5.5, rotation=70)
+    bx.set_ylabel("signed relative error (%)")
+    bx.set_title("error by quantity")
+    bx.legend(fontsize=7)
+    fig.text(0.01, -0.04, verdict, fontsize=8, wrap=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
