@@ -288,7 +288,7 @@ def _work_precision_traveling(scene: Scene, out: Path, quick: bool) -> dict[str,
             row["message"] = case.message
         row.update({f"time_{k}": v for k, v in case.stage_times.items()})
         rows.append(row)
-    write_rows_csv(out / "work_precision.csv", rows)
+        write_rows_csv(out / "work_precision.csv", rows)  # after every run: a stopped study keeps its rows
     verdict = _settled_verdict(rows)
     _settled_plot(out / "work_precision.png", rows, verdict, T, t_from)
     md = [f"# Work-precision against the traveling domain: {scene.source}\n\n",
