@@ -104,3 +104,30 @@ def test_settled_state_is_exact_on_linear_data(tmp_path):
     assert st["speed"] == pytest.approx(3.7, rel=1e-12)
     with pytest.raises(ValueError, match="fewer than 3"):
         wp.settled_state(tmp_path / "d.csv", "fe", 5.0)
+
+
+@pytest.mark.slow
+def test_work_precision_quick_against_the_traveling_domain(tmp_path):
+    """Quick chart (h = 1/10, T = 0.6): every run near the traveling domain, second order beats first.
+
+    Measured at this size: max relative errors 4.1 % (FE first order), 1.9 % (FE second order), 4.3 % (FD);
+    the bound 6 % leaves room for the mesh generator, not for a wrong reference (a wrong area or speed
+    reference is off by tens of percent).
+    """
+    import importlib
+
+    wp = importlib.import_module("fem_cell.studies.work_precision")
+    res = wp.work_precision(load_scene(), tmp_path, quick=True)
+    rows = {r["family"]: r for r in res["rows"]}
+    assert set(rows) == {"FE P1 first order", "FE P1 second order", "FD"}
+    assert all(r["status"] == "ok" and r["error"] < 0.06 for r in rows.values()), rows
+    assert rows["FE P1 second order"]["error"] < rows["FE P1 first order"]["error"]
+    assert (tmp_path / "work_precision.png").exists() and (tmp_path / "work_precision.md").exists()
+
+
+def test_work_precision_rejects_an_unknown_reference(tmp_path):
+    from fem_cell.errors import SceneError
+    from fem_cell.studies import work_precision
+
+    with pytest.raises(SceneError, match="--reference 'nope' is not one of traveling, extrapolated"):
+        work_precision(load_scene(), tmp_path, reference="nope")
