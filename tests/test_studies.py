@@ -82,3 +82,60 @@ def test_longtime_quick_runs_all_shapes_and_the_fixed_point(tmp_path):
     assert res["traveling"]["perimeter"] == pytest.approx(2 * direct.s0, rel=1e-10)
     assert res["traveling"]["k"] == pytest.approx(direct.k, rel=1e-10)
     assert (tmp_path / "longtime.png").exists()
+
+
+def _write_series(path, t, **cols):
+    import csv
+
+    keys = ["t", *cols]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(keys)
+        for i in range(len(t)):
+            w.writerow([t[i], *(cols[k][i] for k in cols)])
+
+
+def test_settled_state_is_exact_on_linear_data(tmp_path):
+    """Time means and the least-squares speed are exact for data linear in t, on unequal steps."""
+    import importlib
+
+    wp = importlib.import_module("fem_cell.studies.work_precision")
+    rng = np.random.default_rng(3)
+    t = np.sort(np.r_[0.0, 2.0, rng.uniform(0, 2, 40)])
+    area, perim, xc = 0.5 + 0.01 * t, 2.5 - 0.02 * t, 0.3 + 3.7 * t
+    _write_series(tmp_path / "d.csv", t, area=area, perimeter=perim, xc=xc, yc=0 * t)
+    st = wp.settled_state(tmp_path / "d.csv", "fe", 1.0)
+    t1 = t[t >= 1.0]
+    mid = 0.5 * (t1[0] + t1[-1])
+    assert st["area"] == pytest.approx(0.5 + 0.01 * mid, rel=1e-13)
+    assert st["perimeter"] == pytest.approx(2.5 - 0.02 * mid, rel=1e-13)
+    assert st["speed"] == pytest.approx(3.7, rel=1e-12)
+    with pytest.raises(ValueError, match="fewer than 3"):
+        wp.settled_state(tmp_path / "d.csv", "fe", 5.0)
+
+
+@pytest.mark.slow
+def test_work_precision_quick_against_the_traveling_domain(tmp_path):
+    """Quick chart (h = 1/10, T = 0.6): every run near the traveling domain, second order beats first.
+
+    Measured at this size: max relative errors 4.1 % (FE first order), 1.9 % (FE second order), 4.3 % (FD);
+    the bound 6 % leaves room for the mesh generator, not for a wrong reference (a wrong area or speed
+    reference is off by tens of percent).
+    """
+    import importlib
+
+    wp = importlib.import_module("fem_cell.studies.work_precision")
+    res = wp.work_precision(load_scene(), tmp_path, quick=True)
+    rows = {r["family"]: r for r in res["rows"]}
+    assert set(rows) == {"FE P1 first order", "FE P1 second order", "FD"}
+    assert all(r["status"] == "ok" and r["error"] < 0.06 for r in rows.values()), rows
+    assert rows["FE P1 second order"]["error"] < rows["FE P1 first order"]["error"]
+    assert (tmp_path / "work_precision.png").exists() and (tmp_path / "work_precision.md").exists()
+
+
+def test_work_precision_rejects_an_unknown_reference(tmp_path):
+    from fem_cell.errors import SceneError
+    from fem_cell.studies import work_precision
+
+    with pytest.raises(SceneError, match="--reference 'nope' is not one of traveling, extrapolated"):
+        work_precision(load_scene(), tmp_path, reference="nope")
