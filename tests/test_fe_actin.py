@@ -170,7 +170,9 @@ def test_advection_term_carries_depletion_to_the_rear(disk_mesh):
 
     assert abs(deficit_centroid(0.0)) < 2e-3
     cp, cm = deficit_centroid(20.0), deficit_centroid(-20.0)
-    assert cp < -0.01 and cm > 0.01
+    # the sign is the point; the size, about 0.0100, varies by 0.4 % between gmsh meshes of the disk (the
+    # interior nodes change with the last bits of the boundary points, i.e. with numpy/scipy): half of it
+    assert cp < -0.005 and cm > 0.005, (cp, cm)
     assert cp == pytest.approx(-cm, rel=0.05)
 
 

@@ -17,7 +17,7 @@ __all__ = ["write_branch", "plot_branch", "plot_shapes"]
 
 def _fmt(v) -> str:
     if isinstance(v, float):
-        return "" if not math.isfinite(v) else repr(v)
+        return "" if not math.isfinite(v) else repr(float(v))  # numpy 2 reprs np.float64 as "np.float64(x)"
     if isinstance(v, complex):
         return "" if not (math.isfinite(v.real) and math.isfinite(v.imag)) else f"{v.real!r}{v.imag:+.17g}j"
     return str(v)
@@ -33,7 +33,7 @@ def write_csv(path: Path, branch: Branch) -> Path:
         w = csv.writer(f)
         w.writerow([branch.key] + keys)
         for p, r in zip(branch.points, rows):
-            w.writerow([repr(p.value)] + [_fmt(r.get(k, math.nan)) for k in keys])
+            w.writerow([repr(float(p.value))] + [_fmt(r.get(k, math.nan)) for k in keys])
     return path
 
 

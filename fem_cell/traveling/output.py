@@ -23,8 +23,9 @@ def write_history(path: Path, result: TravelingResult) -> Path:
         w = csv.writer(f)
         w.writerow(keys)
         for rec in result.history:
-            w.writerow(["" if isinstance(v, float) and not math.isfinite(v) else repr(v) for v in
-                        (rec[k] for k in keys)])
+            # repr of a Python float: numpy 2 writes np.float64 as "np.float64(x)"
+            w.writerow(["" if isinstance(v, float) and not math.isfinite(v) else
+                        repr(float(v)) if isinstance(v, float) else repr(v) for v in (rec[k] for k in keys)])
     return path
 
 

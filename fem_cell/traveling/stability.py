@@ -554,7 +554,7 @@ def write_spectrum(out_dir, sp: Spectrum, extra: dict | None = None) -> dict[str
         w = csv.writer(f)
         w.writerow(["re", "im", "mode", "n", "parity", "purity", "shape_weight"])
         for m in sp.modes:
-            w.writerow([repr(m.eigenvalue.real), repr(m.eigenvalue.imag), m.label, "" if m.n is None else m.n,
+            w.writerow([repr(float(m.eigenvalue.real)), repr(float(m.eigenvalue.imag)), m.label, "" if m.n is None else m.n,
                         m.parity or "", f"{m.purity:.4f}", f"{m.shape_weight:.4g}"])
     summary = {
         "stable": sp.stable,
