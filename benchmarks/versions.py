@@ -8,9 +8,11 @@ Legs (each skipped with a note when absent):
 
 Each leg runs ``fem-cell run demos/scenes/circle.toml --set time.T=0.1`` on this tree's code (gmsh is the
 same PyPI wheel everywhere, so the meshes are the same) and reports the final area, perimeter and
-centroid xc; then their relative differences to the first leg. Run::
+centroid xc; then their relative differences to the first leg. With ``--stages`` it runs instead
+``benchmarks/bench_fe.py``'s per-step stage table on the venv legs, one after the other. Run::
 
     .venv/bin/python benchmarks/versions.py [--T 0.1] [--legs 0.5.2,0.11,0.9]
+    .venv/bin/python benchmarks/versions.py --stages
 """
 
 from __future__ import annotations
@@ -53,12 +55,31 @@ def _legs(T: float, work: Path) -> dict[str, tuple[list[str] | None, Path, str]]
     }
 
 
+def stage_tables(work: Path, legs: list[str]) -> int:
+    """bench_fe.py's stage table on each venv leg, back to back (the machine's load then hits both alike)."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    for name, (cmd, _, missing) in _legs(0.1, work).items():
+        if name not in legs or name == "0.9":
+            continue
+        if cmd is None:
+            print(f"DOLFINx {name}: skipped ({missing})")
+            continue
+        t0 = time.perf_counter()
+        r = subprocess.run([cmd[0], "benchmarks/bench_fe.py"], cwd=REPO, env=env, capture_output=True, text=True)
+        print(f"== DOLFINx {name} ({cmd[0]}), {time.perf_counter() - t0:.0f} s")
+        print(r.stdout if r.returncode == 0 else f"FAILED\n{r.stdout}\n{r.stderr[-3000:]}")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--T", type=float, default=0.1)
     ap.add_argument("--legs", default="0.5.2,0.11,0.9")
+    ap.add_argument("--stages", action="store_true", help="bench_fe.py's stage table on the venv legs instead")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="fem_cell_versions_"))
+    if args.stages:
+        return stage_tables(work, args.legs.split(","))
     results = {}
     env = dict(os.environ, PYTHONPATH=str(REPO))  # this tree's fem_cell on every leg
     for name, (cmd, out, missing) in _legs(args.T, work).items():

@@ -317,14 +317,20 @@ if _V052:
 
 
 # -- spaces and meshes -------------------------------------------------------
-#: (family, degree, cell) -> (ufl element, ufcx element, ufcx dofmap, cffi module); 0.5.2 only.
+#: (family, degree, cell) -> the element: 0.9+ a basix.ufl element; 0.5.2 (ufl element, ufcx element, ufcx
+#: dofmap, cffi module).
 _ELEMENTS: dict[tuple, tuple] = {}
 
 
 def function_space(mesh: Any, family: str = "Lagrange", degree: int = 1):
     """Scalar Lagrange (or ``family``) space of ``degree`` on ``mesh``."""
     if not _V052:
-        return fem.functionspace(mesh, (family, degree))
+        # the element built once: functionspace(mesh, (family, degree)) makes a new one on every call
+        key = (family, int(degree), mesh.topology.cell_name())
+        el = _ELEMENTS.get(key)
+        if el is None:
+            el = _ELEMENTS[key] = basix.ufl.element(family, key[2], int(degree))
+        return fem.functionspace(mesh, el)
     # DOLFINx 0.5.2: the element is compiled by FFCx, and fem.FunctionSpace looks it up in the JIT cache on
     # every call (benchmarks/bench_forms.py); the element compiled once builds the dofmap of a new mesh.
     cell = mesh.ufl_cell()
