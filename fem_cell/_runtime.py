@@ -9,6 +9,7 @@ Imported first by ``fem_cell/__init__.py``:
   (or ``$FEM_CELL_CACHE``) so that tests and CI do not write into ``~``.
 * numba's compiled kernels are cached in ``build/numba``.
 * The form compiler's INFO chatter is silenced (logging at WARNING).
+* DOLFINx's PyPI wheel gets its bootstrap (``import dolfinx_solver``) before anything loads MPI.
 
 VTK (pyvista) must be imported before DOLFINx when both are used in one
 process: the other order made every render abort with ``std::bad_alloc``.
@@ -17,6 +18,8 @@ process: the other order made every render abort with ``std::bad_alloc``.
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import logging
 import os
 from pathlib import Path
@@ -41,3 +44,8 @@ os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_dir().parent / "numba"))
 
 for _name in ("FFCX", "ffcx", "UFL", "ufl", "dolfinx"):
     logging.getLogger(_name).setLevel(logging.WARNING)
+
+# DOLFINx's PyPI wheel (dolfinx-solver-*) must have its bootstrap imported before DOLFINx, mpi4py or petsc4py
+# (it loads MPI first and refuses a second petsc4py); when it is installed, importing fem_cell does that.
+if importlib.util.find_spec("dolfinx_solver") is not None:
+    importlib.import_module("dolfinx_solver")
