@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import trapezoid  # numpy 2 dropped np.trapz
 
 import fem_cell  # noqa: F401  (runtime settings first)
 from fem_cell.scene import load_scene
@@ -60,7 +61,7 @@ def _window_means(csv_path: Path, t0: float = 0.9) -> dict[str, float]:
     out = {}
     for k in ("area", "perimeter", "xc"):
         y = np.array([float(r[k]) for r in rows])
-        out[k] = float(np.trapz(y, t) / (t[-1] - t[0]))
+        out[k] = float(trapezoid(y, t) / (t[-1] - t[0]))
     xc = np.array([float(r["xc"]) for r in rows])
     out["vx"] = float(np.polyfit(t, xc, 1)[0])  # least-squares slope of xc(t) over the window
     return out

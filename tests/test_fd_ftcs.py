@@ -11,6 +11,7 @@ at h = R/8 .. R/64 (order 1.9), |grad b| at the nodes next to the boundary
 
 import fem_cell  # noqa: F401
 import numpy as np
+from scipy.integrate import trapezoid  # numpy 2 dropped np.trapz
 import pytest
 
 from fem_cell.fd.ftcs import GHOSTS, ftcs_step, ghost_code, stable_dt_limit
@@ -65,7 +66,7 @@ def test_reference_is_the_ode_solution(ref):
     assert ref.b(R) == pytest.approx(B0, rel=1e-12)
     # grad b on the boundary from the integral balance: b0 |b'(R)| 2 pi R = gamma int b dA
     rr = np.linspace(0, R, 4001)
-    mass = np.trapz(ref.b(rr) * 2 * np.pi * rr, rr)
+    mass = trapezoid(ref.b(rr) * 2 * np.pi * rr, rr)
     assert ref.grad_b(R) * B0 * 2 * np.pi * R == pytest.approx(GAMMA * mass, rel=1e-6)
 
 

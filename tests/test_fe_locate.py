@@ -34,8 +34,11 @@ def test_same_cells_and_values_as_dolfinx(meshes, degree):
     assert (cells < 0).any() and (cells >= 0).any()
     inside = cells >= 0
     ref = compat.eval_function(u, pts[inside], ref_cells[inside])
-    # round-off: a point on an edge shared by two cells may be given either (the function is continuous)
-    assert np.abs(loc.evaluate(u.x.array, cells[inside], lam[inside]) - ref).max() < 1e-13
+    # round-off: a point on an edge shared by two cells may be given either (the function is continuous);
+    # DOLFINx 0.9+ also takes a cell that the point lies up to about 1e-10 outside (its collision
+    # tolerance), where the P2 interpolant continues with its gradient jump: 3.4e-10 measured on 0.9 and 0.11
+    tol = 1e-13 if compat.DOLFINX_VERSION == (0, 5) else 1e-9
+    assert np.abs(loc.evaluate(u.x.array, cells[inside], lam[inside]) - ref).max() < tol
     assert np.all(lam[inside] >= -1e-10) and np.allclose(lam[inside].sum(axis=1), 1.0)
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.integrate import trapezoid  # numpy 2 dropped np.trapz
 
 from ..errors import SceneError
 from ..scene import Scene
@@ -242,7 +243,7 @@ def settled_state(csv_path: str | Path, method: str, t_from: float) -> dict[str,
     span = tl[-1] - tl[0]
     out = {"t_from": float(tl[0]), "t_to": float(tl[-1])}
     for q in ("area", "perimeter"):
-        out[q] = float(np.trapz(np.asarray(d[cols[q]], float)[late], tl) / span)
+        out[q] = float(trapezoid(np.asarray(d[cols[q]], float)[late], tl) / span)
     out["speed"] = float(np.polyfit(tl, np.asarray(d[cols["xc"]], float)[late], 1)[0])
     return out
 
