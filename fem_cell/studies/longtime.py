@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from ..io import read_diagnostics
-from ..scene import load_scene
 from .common import ACCURATE_COLUMNS, markdown_table, run_case, window_extent, write_rows_csv
 from .convergence import _fe_available
 
@@ -26,7 +25,6 @@ SHAPES = ("circle", "ellipse", "peanut", "petal")
 #: End time: the paper's runs (t = 0.56) are still drifting; by t = 2 all four have settled (see docs).
 LONG_T = 2.0
 QUICK_T = 0.02
-SCENES = Path(__file__).resolve().parents[2] / "demos" / "scenes"
 #: Half-width of the FE moving window: the seed shapes reach at most 0.78 from their centre.
 WINDOW = 1.5
 
@@ -34,18 +32,20 @@ WINDOW = 1.5
 def longtime(scene, out_dir: str | Path, quick: bool = False, method: str | None = None) -> dict[str, Any]:
     """Run the four seed shapes to ``LONG_T`` and chart their convergence to one traveling domain.
 
-    ``scene`` supplies the model and the method settings; the shapes come from
-    ``demos/scenes/<shape>.toml``.
+    ``scene`` supplies the model, the grid spacing and the method settings;
+    each seed shape is the scene's ``shape.kind`` set to it with its paper
+    parameters (the ``[shape]`` defaults), centred at the origin (peanut and
+    petal: offset 0, the paper's shapes translated; the window follows the
+    cell, so where it starts does not matter).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     method = method or ("fe" if _fe_available() else "fd")
     T = QUICK_T if quick else LONG_T
-    model = scene.to_dict()["model"]
     rows, runs = [], {}
     for shape in SHAPES:
-        base = load_scene(SCENES / f"{shape}.toml")
-        s = base.with_changes(**{f"model.{k}": v for k, v in model.items()}, **{"time.T": T, "method.name": method})
+        s = scene.with_changes(**{"shape.kind": shape, "shape.center": [0.0, 0.0], "time.T": T,
+                                  "method.name": method})
         # both methods: a 3 x 3 box around the cell that follows it
         extent = window_extent(s, WINDOW)
         settings = {"grid.extent": extent, "grid.follow": True}
