@@ -46,11 +46,17 @@ MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
            "OMPI_MCA_rmaps_base_oversubscribe": "1"}
 
 
+def _mpirun() -> str:
+    """The launcher of the MPI mpi4py is built on: the environment's own (a PyPI wheel's MPICH) before the system's."""
+    own = Path(sys.executable).parent / "mpirun"
+    return str(own) if own.exists() else "mpirun"
+
+
 def _cli(*args: str, mpi: int = 0, **kw) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "fem_cell.cli", *args]
     env = dict(os.environ)
     if mpi:
-        cmd = ["mpirun", "-n", str(mpi), *cmd]
+        cmd = [_mpirun(), "-n", str(mpi), *cmd]
         env.update(MPI_ENV)
     return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600, **kw)
 
@@ -128,7 +134,7 @@ def test_settled_means_exact_on_a_linear_path(tmp_path):
     with p.open("w", newline="") as fh:
         fh.write("t,area,perimeter,xc,yc,vx,vy\n")
         for ti in np.linspace(0.0, T, SETTLED_MIN_ROWS):  # fewer than SETTLED_MIN_ROWS rows in the window
-            fh.write(f"{ti!r},0.5,2.5,0.0,0.0,,\n")
+            fh.write(f"{float(ti)!r},0.5,2.5,0.0,0.0,,\n")
     assert settled_means(p, T) == {}
 
 
