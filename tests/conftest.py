@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 import fem_cell  # noqa: F401
+from fem_cell.errors import DependencyError
 
 REPO = Path(__file__).resolve().parent.parent
 SCENES = REPO / "demos" / "scenes"
@@ -36,8 +37,15 @@ class _OptionalDepsModule(pytest.Module):
     def _getobj(self):
         try:
             return super()._getobj()
+        except DependencyError as exc:  # fem_cell's own "DOLFINx not found": a skip when it is just missing
+            if isinstance(exc.__cause__, ModuleNotFoundError) and _missing("dolfinx"):
+                pytest.skip(f"{self.path.name}: {OPTIONAL['dolfinx']}", allow_module_level=True)
+            raise
         except self.CollectError as exc:
             cause = exc.__cause__
+            # fem_cell's own "DOLFINx not found" (DependencyError) carries the ModuleNotFoundError as its cause
+            if isinstance(cause, DependencyError) and isinstance(cause.__cause__, ModuleNotFoundError):
+                cause = cause.__cause__
             root = (getattr(cause, "name", None) or "").split(".")[0]
             if isinstance(cause, ModuleNotFoundError) and root in OPTIONAL:
                 pytest.skip(f"{self.path.name}: {OPTIONAL[root]}", allow_module_level=True)

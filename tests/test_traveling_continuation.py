@@ -83,7 +83,7 @@ def test_parse_range_and_params():
     (["--continue", "beta=6:4"], "need A < B"),
     (["--continue", "beta=1:2", "--mode", "paper"], "--mode paper"),
     (["--points", "3"], "go with --continue"),
-    (["--continue", "beta=4:6", "--set", 'model.terms=["protrusion", "flux"]'], "no traveling domain at beta = 4"),
+    (["--continue", "beta=4:6", "--set", 'model.terms=["protrusion", "flux"]'], "the traveling domain needs 'curvature'"),
 ])
 def test_cli_bad_input_one_line_exit_2(args, words, capsys, tmp_path):
     assert main(["traveling", *args, "--out", str(tmp_path / "b")]) == 2
