@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,10 +148,14 @@ def test_mpirun_starts_one_refusal_not_two_runs(scenes_dir, tmp_path):
     import os
     import shutil
 
-    mpirun = shutil.which("mpirun")
+    # the launcher of the MPI mpi4py is built on: the environment's own (a PyPI wheel's MPICH) before the system's
+    own = Path(sys.executable).parent / "mpirun"
+    mpirun = str(own) if own.exists() else shutil.which("mpirun")
     if mpirun is None:
         pytest.skip("mpirun is not installed")
-    root = ["--allow-run-as-root"] if os.geteuid() == 0 else []  # Open MPI refuses root without it
+    version = subprocess.run([mpirun, "--version"], capture_output=True, text=True, timeout=60)
+    is_openmpi = "Open MPI" in version.stdout + version.stderr
+    root = ["--allow-run-as-root"] if is_openmpi and os.geteuid() == 0 else []  # Open MPI refuses root without it
     # this process may be an MPI singleton already (mpi4py loaded): its variables would confuse a new mpirun
     env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
     r = subprocess.run([mpirun, *root, "-n", "2", sys.executable, "-m", "fem_cell.cli", "run",
