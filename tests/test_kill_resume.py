@@ -74,21 +74,32 @@ def references(tmp_path_factory):
     return get
 
 
-def _stop_and_resume(method: str, out: Path, wall: float, signals: list[int], seed: int) -> int:
+def _rows(csv_path: Path) -> int:
+    """Complete data rows of a diagnostics file being written (0 before it exists)."""
+    try:
+        text = csv_path.read_text()
+    except FileNotFoundError:
+        return 0
+    return max(text.count("\n") - 1, 0)
+
+
+def _stop_and_resume(method: str, out: Path, n_rows: int, signals: list[int], seed: int) -> int:
     """Start the run, send each of ``signals`` at a random moment (resuming in between), then resume to the end.
 
-    Returns how many signals hit a running process (a run may end before its moment comes).
+    The moment is counted in steps, not seconds (so it does not depend on the machine's speed or on a
+    cold JIT cache): once the run has written a random number of further diagnostics rows, out of the
+    ``n_rows`` of the uninterrupted run. Returns how many signals hit a running process.
     """
     rng = np.random.default_rng(seed)
     hits = 0
     cmd = _cli("run", CIRCLE, "--out", str(out), *SCENES[method])
     for sig in signals:
         p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=REPO)
-        # a moment after the run has started writing (its first checkpoint exists), anywhere in its stepping
+        done = _rows(out / "diagnostics.csv")
+        target = done + int(rng.integers(1, max(2, (n_rows - done) // 2)))
         start = time.perf_counter()
-        while p.poll() is None and not (out / "checkpoint.npz").exists() and time.perf_counter() - start < 600:
-            time.sleep(0.005)
-        time.sleep(rng.uniform(0.0, 0.7) * wall * 0.5)
+        while p.poll() is None and _rows(out / "diagnostics.csv") < target and time.perf_counter() - start < 600:
+            time.sleep(0.002)
         if p.poll() is None:
             p.send_signal(sig)
             hits += 1
@@ -140,8 +151,9 @@ def _assert_same_run(ref: Path, out: Path) -> None:
 @pytest.mark.parametrize("method", [pytest.param("fe", marks=pytest.mark.fenics), "fd"])
 def test_stopped_and_resumed_run_is_the_uninterrupted_run(references, tmp_path, method):
     """SIGTERM, resume, SIGKILL of the resumed run, resume to the end: the uninterrupted run's outputs."""
-    ref, wall = references(method)
-    hits = _stop_and_resume(method, tmp_path / "run", wall, [signal.SIGTERM, signal.SIGKILL], seed=7)
+    ref, _ = references(method)
+    n_rows = len(read_diagnostics(ref / "diagnostics.csv")["t"])
+    hits = _stop_and_resume(method, tmp_path / "run", n_rows, [signal.SIGTERM, signal.SIGKILL], seed=7)
     _assert_same_run(ref, tmp_path / "run")
     assert hits >= 1, "the signals came after the run had finished: nothing was tested"
 
@@ -151,7 +163,8 @@ def test_stopped_and_resumed_run_is_the_uninterrupted_run(references, tmp_path, 
 @pytest.mark.parametrize("sig,seed", [(signal.SIGKILL, 1), (signal.SIGKILL, 2), (signal.SIGKILL, 3),
                                       (signal.SIGTERM, 4)], ids=["KILL-1", "KILL-2", "KILL-3", "TERM-4"])
 def test_many_stops_at_random_moments(references, tmp_path, method, sig, seed):
-    ref, wall = references(method)
-    hits = _stop_and_resume(method, tmp_path / "run", wall, [sig] * 4, seed=seed)
+    ref, _ = references(method)
+    n_rows = len(read_diagnostics(ref / "diagnostics.csv")["t"])
+    hits = _stop_and_resume(method, tmp_path / "run", n_rows, [sig] * 4, seed=seed)
     _assert_same_run(ref, tmp_path / "run")
     assert hits >= 1
