@@ -14,6 +14,7 @@ allowed; the CLI prints it and exits with code 2.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 import tomllib
@@ -592,3 +593,12 @@ def to_toml(scene: Scene, comments: bool = True) -> str:
                 text = f"{text:<44} # {key.doc}"
             lines.append(text)
     return "\n".join(lines) + "\n"
+
+
+def options_from_section(cls: type, scene: "Scene", section: str) -> Any:
+    """An options dataclass ``cls`` filled from the keys of one validated scene section (e.g. ``"method.fe"``).
+
+    The scene has already checked types, choices and bounds; the dataclass's field names are the keys.
+    """
+    values = scene.values[section]
+    return cls(**{f.name: values[f.name] for f in dataclasses.fields(cls)})

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +50,7 @@ from ..levelset.grid import Grid
 from ..levelset.reinit import reinitialize
 from ..levelset.window import recenter
 from ..model import area_rate, mass_rate, normal_speed
-from ..scene import Scene
+from ..scene import Scene, options_from_section
 from ..stages import StageTimer
 from .geometry_pass import paper_geometry
 from .ftcs import ftcs_step, stable_dt_limit
@@ -94,8 +94,7 @@ class FDOptions:
     @classmethod
     def from_scene(cls, scene: Scene) -> "FDOptions":
         """The options of a validated scene (the scene has checked types, choices and bounds)."""
-        values = scene.values["method.fd"]
-        return cls(**{f.name: values[f.name] for f in fields(cls)})
+        return options_from_section(cls, scene, "method.fd")
 
 
 class FDStepper:

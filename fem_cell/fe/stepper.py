@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -53,7 +53,7 @@ from ..levelset.geometry import area_subcell
 from ..levelset.grid import Grid
 from ..levelset.window import recenter
 from ..model import area_rate, mass_rate, protrusion_coefficients
-from ..scene import SCHEMA, Scene
+from ..scene import SCHEMA, Scene, options_from_section
 from ..shapes import polygon_area, polygon_centroid, polygon_perimeter
 from ..stages import StageTimer
 from .actin import ActinSolver, NewtonInfo
@@ -98,8 +98,7 @@ class FEOptions:
     @classmethod
     def from_scene(cls, scene: Scene) -> "FEOptions":
         """The options of a validated scene (the scene has checked types, choices and bounds)."""
-        values = scene.values["method.fe"]
-        return cls(**{f.name: values[f.name] for f in fields(cls)})
+        return options_from_section(cls, scene, "method.fe")
 
     @property
     def order(self) -> int:

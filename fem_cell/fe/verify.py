@@ -202,18 +202,24 @@ def observed_rate(hs, errs) -> float:
     return float(np.polyfit(np.log(np.asarray(hs)), np.log(np.asarray(errs)), 1)[0])
 
 
+def _value_rate_cells(rows: list[Errors], cols: tuple[str, ...], xs: list[float], i: int) -> str:
+    """``value | rate`` cells of row ``i``: the rate is the observed order against the previous row in ``xs``."""
+    cells = []
+    for c in cols:
+        v = getattr(rows[i], c)
+        rate = "" if i == 0 else f"{math.log(getattr(rows[i - 1], c) / v) / math.log(xs[i - 1] / xs[i]):.2f}"
+        cells.append(f"{v:.3e} | {rate}")
+    return " | ".join(cells)
+
+
 def table(rows: list[Errors], title: str) -> str:
     """Markdown table of errors with the observed rates between levels and overall."""
     cols = ("b_l2", "flux_max", "flux_rms", "flux_int")
     lines = [f"**{title}**", "", "| h | cells | " + " | ".join(f"{c} | rate" for c in cols) + " | s |",
              "|---" * (3 + 2 * len(cols)) + "|"]
     for i, r in enumerate(rows):
-        cells = []
-        for c in cols:
-            v = getattr(r, c)
-            rate = "" if i == 0 else f"{math.log(getattr(rows[i - 1], c) / v) / math.log(rows[i - 1].h / r.h):.2f}"
-            cells.append(f"{v:.3e} | {rate}")
-        lines.append(f"| {r.h:g} | {r.cells} | " + " | ".join(cells) + f" | {r.seconds:.1f} |")
+        lines.append(f"| {r.h:g} | {r.cells} | " + _value_rate_cells(rows, cols, [q.h for q in rows], i)
+                     + f" | {r.seconds:.1f} |")
     hs = [r.h for r in rows]
     lines.append("| lsq rate | | " + " | ".join(f"| {observed_rate(hs, [getattr(r, c) for r in rows]):.2f}"
                                                  for c in cols) + " | |")
@@ -259,12 +265,7 @@ def time_tables() -> str:
                       "fixed mesh size, dt refined**", "",
                   "| dt | " + " | ".join(f"{c} | rate" for c in cols) + " | s |", "|---" * (2 + 2 * len(cols)) + "|"]
         for i, r in enumerate(rows):
-            cells = []
-            for c in cols:
-                v = getattr(r, c)
-                rate = "" if i == 0 else f"{math.log(getattr(rows[i - 1], c) / v) / math.log(dts[i - 1] / dts[i]):.2f}"
-                cells.append(f"{v:.3e} | {rate}")
-            lines.append(f"| {dts[i]:g} | " + " | ".join(cells) + f" | {r.seconds:.1f} |")
+            lines.append(f"| {dts[i]:g} | " + _value_rate_cells(rows, cols, dts, i) + f" | {r.seconds:.1f} |")
         lines.append("| lsq rate | " + " | ".join(f"| {observed_rate(dts, [getattr(r, c) for r in rows]):.2f}"
                                                 for c in cols) + " | |")
     return "\n".join(lines)
