@@ -27,7 +27,7 @@ from typing import Any, Callable
 
 from ..errors import SceneError
 from .engines import ENGINES, PointTask, default_workers, run_local, run_mpi
-from .plots import plot_sweep
+from .plots import plot_sweep, preload
 from .results import FINISHED, ResultsFile, columns, make_row
 from .spec import Sweep, load_sweep
 
@@ -190,6 +190,8 @@ def run_sweep(path: str | Path, out: str | Path, engine: str = "local", workers:
         lock = _lock(out)
         tasks, kept, report = prepare(sweep, out)
         n_slots = workers or default_workers()
+    if any(len(set(sweep.axes[x])) > 1 for x in sweep.numeric_axes):
+        preload()  # of the plotting library, overlapping the points
     header = columns(sweep)
     table = ResultsFile(out / "results.csv", header, kept)
     rows = {r["point"]: r for r in kept}
