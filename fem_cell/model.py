@@ -21,6 +21,7 @@ as (2.5) derives it from ``v = -grad b``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -33,6 +34,7 @@ __all__ = [
     "FLUX_FORMS",
     "ModelParams",
     "normal_speed",
+    "traveling_domain_problem",
     "protrusion_coefficients",
     "area_rate",
     "mass_rate",
@@ -101,6 +103,37 @@ class ModelParams:
     def solves_b(self) -> bool:
         """Whether b enters V_n (and so must be solved)."""
         return "flux" in self.terms
+
+
+def traveling_domain_problem(terms: Sequence[str], C2: float) -> str | None:
+    """Why the traveling domain (4.3) cannot be solved with these terms and ``C2``; ``None`` if it can.
+
+    Its shape is the ODE ``kappa = dphi/ds`` (the curvature term with
+    ``C2 > 0``) driven by the protrusion term. The one place of this check:
+    scene validation and the traveling solvers both ask it.
+
+    Parameters
+    ----------
+    terms : sequence of str
+        ``model.terms``.
+    C2 : float
+        ``model.C2``.
+
+    Returns
+    -------
+    str or None
+        One line naming the key, what is wrong and what is allowed.
+    """
+    allowed = "allowed: a list with 'curvature' and 'protrusion'"
+    if "curvature" not in terms:
+        return (f"model.terms = {list(terms)}: the traveling domain needs 'curvature' (its shape is the ODE "
+                f"kappa = dphi/ds); {allowed}")
+    if "protrusion" not in terms:
+        return f"model.terms = {list(terms)}: the traveling domain needs 'protrusion'; {allowed}"
+    if not C2 > 0:
+        return (f"model.C2 = {C2!r}: the traveling domain needs C2 > 0 (its shape is the ODE kappa = dphi/ds); "
+                "allowed: a number > 0")
+    return None
 
 
 def protrusion_coefficients(params: ModelParams, perimeter: float) -> tuple[float, float]:

@@ -32,7 +32,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .model import ModelParams
 
 __all__ = ["SCHEMA", "TERMS", "FLUX_FORMS", "Scene", "default", "derived_Vd", "load_scene", "scene_from_dict",
-           "parse_override", "to_toml", "validate_for", "COMMANDS"]
+           "parse_override", "to_toml", "validate_for", "check_fe_mesh_size", "COMMANDS"]
 
 PAPER_H = 1.0 / 30.0
 PAPER_B0 = 20.0
@@ -459,6 +459,26 @@ COMMANDS = ("run", "traveling", "study", "sweep")
 TRAVELING_STUDIES = ("long-time",)
 
 
+def check_fe_mesh_size(scene: Scene) -> None:
+    """:class:`SceneError` (one line) if ``method.fe.mesh_size`` is coarser than a quarter of ``sqrt(area)``.
+
+    The one place of this check: :func:`validate_for` makes it before a run,
+    and the FE stepper makes it for scenes built in code (studies, tests).
+
+    Parameters
+    ----------
+    scene : Scene
+        A scene checked against :data:`SCHEMA`.
+    """
+    from .shapes import polygon_area
+
+    area = abs(polygon_area(scene.polygon))
+    size = scene["method.fe.mesh_size"]
+    if size > 0.25 * math.sqrt(area):
+        raise SceneError(f"{scene.source}: method.fe.mesh_size = {size:g} is too coarse for a cell of area "
+                         f"{area:.3g}: allowed: at most a quarter of sqrt(area), {0.25 * math.sqrt(area):.3g}")
+
+
 def validate_for(scene: Scene, command: str, study: str | None = None) -> Scene:
     """Check what a command needs of a scene beyond the schema; :class:`SceneError` (one line) if not.
 
@@ -486,27 +506,17 @@ def validate_for(scene: Scene, command: str, study: str | None = None) -> Scene:
     Scene
         ``scene``, unchanged (so that ``validate_for(load_scene(...), "run")`` reads in one line).
     """
-    from .shapes import polygon_area
-
     if command not in COMMANDS:
         raise ValueError(f"validate_for: command must be one of {COMMANDS}, got {command!r}")
     src, m = scene.source, scene.values["model"]
     if command in ("run", "sweep") and scene.method == "fe":
-        area = abs(polygon_area(scene.polygon))
-        size = scene["method.fe.mesh_size"]
-        if size > 0.25 * math.sqrt(area):
-            raise SceneError(f"{src}: method.fe.mesh_size = {size:g} is too coarse for a cell of area {area:.3g}: "
-                             f"allowed: at most a quarter of sqrt(area), {0.25 * math.sqrt(area):.3g}")
+        check_fe_mesh_size(scene)
     if command == "traveling" or (command == "study" and study in TRAVELING_STUDIES):
-        if "curvature" not in m["terms"]:
-            raise SceneError(f"{src}: model.terms = {m['terms']}: the traveling domain needs 'curvature' (its shape "
-                             "is the ODE kappa = dphi/ds); allowed: a list with 'curvature' and 'protrusion'")
-        if "protrusion" not in m["terms"]:
-            raise SceneError(f"{src}: model.terms = {m['terms']}: the traveling domain needs 'protrusion'; "
-                             "allowed: a list with 'curvature' and 'protrusion'")
-        if not m["C2"] > 0:
-            raise SceneError(f"{src}: model.C2 = {m['C2']!r}: the traveling domain needs C2 > 0 (its shape is the ODE "
-                             "kappa = dphi/ds); allowed: a number > 0")
+        from .model import traveling_domain_problem  # model imports this module
+
+        problem = traveling_domain_problem(m["terms"], m["C2"])
+        if problem is not None:
+            raise SceneError(f"{src}: {problem}")
     return scene
 
 

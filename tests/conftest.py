@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import fem_cell  # noqa: F401
@@ -25,6 +26,35 @@ OPTIONAL = {
     "dolfinx": "needs DOLFINx (not installed; Debian: apt install python3-dolfinx, or bash .ci/setup.sh)",
     "pyvista": "needs pyvista (not installed; pip install -e .[demo], or bash .ci/setup.sh)",
 }
+
+
+#: The margin of a bound taken from a measured convergence table: the same computation on another gmsh or
+#: DOLFINx version meets other meshes, whose errors differ from the table's by a part of the table's own scatter.
+TABLE_MARGIN = 1.5
+
+
+def table_bound(hs, errs, h: float, margin: float = TABLE_MARGIN) -> float:
+    """A bound at ``h`` from a measured convergence table: the fitted model ``C h^p`` times its scatter and margin.
+
+    ``C`` and ``p`` are the least-squares fit of ``log(err)`` against ``log(h)`` over the table (>= 3 levels);
+    the scatter is the largest ratio of a table entry to the model, so that a table that is not yet asymptotic
+    (or not monotone) gets a bound that covers every level of it.
+
+    Parameters
+    ----------
+    hs, errs : sequences of float
+        The table: levels and errors (> 0).
+    h : float
+        The level the bound is for.
+    margin : float
+        Multiplies the bound (:data:`TABLE_MARGIN`).
+    """
+    hs, errs = np.asarray(hs, dtype=float), np.asarray(errs, dtype=float)
+    if len(hs) < 3 or len(hs) != len(errs) or np.any(errs <= 0):
+        raise ValueError(f"table_bound: needs >= 3 levels of positive errors, got {list(hs)}, {list(errs)}")
+    p, logc = np.polyfit(np.log(hs), np.log(errs), 1)
+    model = np.exp(logc) * hs**p
+    return float(margin * np.max(errs / model) * np.exp(logc) * h**p)
 
 
 def _missing(name: str) -> bool:

@@ -1,7 +1,8 @@
 """The actin solver: Newton, time schemes, transfer between meshes, convergence to exact solutions.
 
 Rates and error bounds come from the tables of ``docs/fe_solver.md``
-(``python -m fem_cell.fe.verify``).
+(``python -m fem_cell.fe.verify``), copied into :data:`TABLES`: the finest level's
+bound is the fitted model of its table at that level (``conftest.table_bound``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,32 @@ from fem_cell.fe.exact import circle
 from fem_cell.fe.verify import STEADY_HS, moving_disk_errors, observed_rate, steady_disk_errors
 from fem_cell.model import ModelParams
 from fem_cell.fe.meshing import mesh_polygon
+
+from conftest import table_bound
+
+#: docs/fe_solver.md, ``python -m fem_cell.fe.verify``: the levels h and, per error, its column.
+TABLES = {
+    "steady P1": ((0.1, 0.05, 0.025, 0.0125), {
+        "b_l2": (5.344e-04, 1.412e-04, 3.543e-05, 8.869e-06),
+        "flux_max": (8.726e-03, 3.534e-03, 3.903e-03, 9.945e-04),
+        "flux_rms": (5.261e-03, 1.653e-03, 8.963e-04, 3.038e-04),
+        "flux_int": (6.394e-03, 1.652e-03, 4.131e-04, 1.033e-04)}),
+    "steady P2 curved": ((0.1, 0.05, 0.025, 0.0125), {
+        "b_l2": (2.170e-06, 2.055e-07, 1.922e-08, 1.699e-09),
+        "flux_max": (3.374e-03, 1.038e-03, 2.745e-04, 6.664e-05),
+        "flux_rms": (1.833e-03, 4.746e-04, 1.269e-04, 3.148e-05)}),
+    "moving P1 BDF1": ((0.1, 0.05, 0.025, 0.0125, 0.00625), {
+        "b_l2": (2.371e-03, 1.428e-03, 7.970e-04, 4.207e-04, 2.161e-04),
+        "flux_max": (2.325e-01, 1.424e-01, 8.317e-02, 4.422e-02, 2.291e-02)}),
+    "moving P2 curved BDF2": ((0.2, 0.1, 0.05, 0.025, 0.0125), {
+        "b_l2": (2.171e-03, 5.884e-04, 1.365e-04, 3.293e-05, 8.138e-06),
+        "flux_max": (2.082e-01, 5.839e-02, 1.334e-02, 3.242e-03, 7.983e-04)}),
+}
+
+
+def _bound(table: str, field: str, h: float) -> float:
+    hs, cols = TABLES[table]
+    return table_bound(hs, cols[field], h)
 
 
 def _rate(rows, field):
@@ -35,34 +62,34 @@ def steady_p2_curved():
 def test_steady_disk_p1_b_second_order(steady_p1):
     rate = _rate(steady_p1, "b_l2")
     assert rate >= 2 - 0.2, f"observed L2 rate {rate:.2f}: {steady_p1}"
-    assert steady_p1[-1].b_l2 < 2e-5  # measured 8.9e-6
+    assert steady_p1[-1].b_l2 < _bound("steady P1", "b_l2", STEADY_HS[-1]), steady_p1[-1]
 
 
 def test_steady_disk_p1_flux_first_order(steady_p1):
     """Straight-sided meshes: the boundary flux is first order (pointwise), its integral second."""
-    for field, expected, bound in (("flux_max", 1, 2e-3), ("flux_rms", 1, 6e-4), ("flux_int", 2, 2e-4)):
+    for field, expected in (("flux_max", 1), ("flux_rms", 1), ("flux_int", 2)):
         rate = _rate(steady_p1, field)
         assert rate >= expected - 0.2, f"{field}: observed rate {rate:.2f}: {steady_p1}"
-        assert getattr(steady_p1[-1], field) < bound, f"{field}: {steady_p1[-1]}"
+        assert getattr(steady_p1[-1], field) < _bound("steady P1", field, STEADY_HS[-1]), f"{field}: {steady_p1[-1]}"
 
 
 def test_steady_disk_p2_curved(steady_p2_curved):
     """P2 on order-2 meshes: b third order in L2, flux second order."""
     rows = steady_p2_curved
-    for field, expected, bound in (("b_l2", 3, 4e-9), ("flux_max", 2, 1.5e-4), ("flux_rms", 2, 7e-5)):
+    for field, expected in (("b_l2", 3), ("flux_max", 2), ("flux_rms", 2)):
         rate = _rate(rows, field)
         assert rate >= expected - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
-        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+        assert getattr(rows[-1], field) < _bound("steady P2 curved", field, STEADY_HS[-1]), f"{field}: {rows[-1]}"
 
 
 def test_moving_disk_p2_curved_bdf2_second_order():
     """Exact shrinking disk, remeshed every step, dt = h/2: second order in b and in the flux."""
     hs = (0.2, 0.1, 0.05, 0.025)
     rows = [moving_disk_errors(h, 2 * 2**i, degree=2, order=2, scheme="bdf2") for i, h in enumerate(hs)]
-    for field, bound in (("b_l2", 1.5e-4), ("flux_max", 7e-3)):
+    for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
-        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+        assert getattr(rows[-1], field) < _bound("moving P2 curved BDF2", field, hs[-1]), f"{field}: {rows[-1]}"
 
 
 def test_moving_disk_p1_bdf1_first_order_preasymptotic():
@@ -71,20 +98,20 @@ def test_moving_disk_p1_bdf1_first_order_preasymptotic():
     and the asymptotic >= 0.8 on finer levels in the slow tier."""
     hs = (0.1, 0.05, 0.025, 0.0125)
     rows = [moving_disk_errors(h, 2 * 2**i) for i, h in enumerate(hs)]
-    for field, bound in (("b_l2", 6e-4), ("flux_max", 6e-2)):
+    for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 0.7, f"{field}: observed rate {rate:.2f}: {rows}"
-        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+        assert getattr(rows[-1], field) < _bound("moving P1 BDF1", field, hs[-1]), f"{field}: {rows[-1]}"
 
 
 @pytest.mark.slow
 def test_moving_disk_p1_bdf1_first_order_asymptotic():
     hs = (0.05, 0.025, 0.0125, 0.00625)
     rows = [moving_disk_errors(h, 4 * 2**i) for i, h in enumerate(hs)]
-    for field, bound in (("b_l2", 3e-4), ("flux_max", 3e-2)):
+    for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 1 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
-        assert getattr(rows[-1], field) < bound, f"{field}: {rows[-1]}"
+        assert getattr(rows[-1], field) < _bound("moving P1 BDF1", field, hs[-1]), f"{field}: {rows[-1]}"
 
 
 @pytest.mark.slow

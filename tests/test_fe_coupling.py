@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import table_bound
 from fem_cell.fe.verify import DISK_NSTEPS, TIME_DTS, flux_free_circle_dt, moving_disk_errors, observed_rate
 
 
@@ -95,9 +96,12 @@ def test_second_order_step_with_b_runs_and_resumes(tmp_path):
         st.advance(min(dt, 0.02 - st.t))
         rows.append(st.diagnostics())
     assert st._flux_start is not None and np.all(st._flux_start.values.values > 0)
-    assert 0.1 < rows[-1]["flux_integral"] < 1.0 and rows[-1]["newton_its"] <= 4
-    # dA/dt against the exact area rate averaged over the two stages: small next to dA/dt ~ -2
-    assert max(abs(r["area_balance"]) for r in rows[1:]) < 0.15
+    assert rows[-1]["flux_integral"] > 0 and rows[-1]["newton_its"] <= 4  # b < b0 inside: d b/d n > 0
+    # dA/dt against the exact area rate averaged over the two stages (which carries the flux integral, ~0.75):
+    # the fitted model of its table over h (``python -m fem_cell.fe.verify --balances``, second ladder, mesh = h)
+    # max |area_balance| 4.684e-02, 3.996e-02, 3.371e-02, 1.606e-02 at h = 1/10, 1/14, 1/20, 1/28 (rate 0.98)
+    bound = table_bound((1 / 10, 1 / 14, 1 / 20, 1 / 28), (4.684e-02, 3.996e-02, 3.371e-02, 1.606e-02), 1 / 20)
+    assert max(abs(r["area_balance"]) for r in rows[1:]) < bound, (rows, bound)
     st.save_state(tmp_path / "ck.npz")
     st2 = load_stepper(sc, tmp_path / "ck.npz")
     assert np.array_equal(st2._flux_start.values.points, st._flux_start.values.points)

@@ -78,31 +78,50 @@ def test_mesh_straight_area_is_polygon_area():
     assert 0 < cm.resampled.length - polygon_perimeter(cm.boundary) < 0.01 * cm.resampled.length
 
 
+def _quadratic_arcs_area_error(R: float, n: int) -> float:
+    """Area enclosed by n quadratic Lagrange arcs through equally spaced points of a circle (ends and angle
+    midpoints) minus pi R^2: the a-priori geometry error of an order-2 mesh of the disk, O(h^4)."""
+    th = 2 * math.pi / n
+    s, w = np.polynomial.legendre.leggauss(8)
+    pts = R * np.array([[math.cos(a), math.sin(a)] for a in (-th / 2, 0.0, th / 2)])
+    shape = np.array([s * (s - 1) / 2, 1 - s**2, s * (s + 1) / 2])
+    dshape = np.array([s - 0.5, -2 * s, s + 0.5])
+    (x, y), (dx, dy) = pts.T @ shape, pts.T @ dshape
+    return n * 0.5 * float(np.sum(w * (x * dy - y * dx))) - math.pi * R * R
+
+
 def test_mesh_curved_area_converges_at_fourth_order():
-    """Order-2 boundary nodes on the spline: the area of a disk is O(h^4) accurate."""
+    """Order-2 boundary nodes on the spline: the area of a disk is O(h^4) accurate, and is the area of
+    quadratic arcs through the circle's points, an a-priori value (-3.87e-5, -2.43e-6, -1.62e-7, -1.01e-8 at
+    h = 0.2 ... 0.025); what the spline of the 4000-gon and gmsh's node placement add is asserted below 2 %."""
     from dolfinx import fem
     import ufl
 
     from fem_cell.fe import dolfinx_compat as compat
 
     hs = [0.2, 0.1, 0.05, 0.025]
-    errs = []
+    errs, expected = [], []
     for h in hs:
         cm = mesh_polygon(circle(0.5), h, order=2)
         a = fem.assemble_scalar(compat.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh)))
-        errs.append(abs(a - math.pi * 0.25))
-    rate = observed_rate(hs, errs)
+        errs.append(a - math.pi * 0.25)
+        expected.append(_quadratic_arcs_area_error(0.5, math.ceil(math.pi / h)))
+    rate = observed_rate(hs, np.abs(errs))
     assert rate >= 4 - 0.2, f"observed rate {rate:.2f}, errors {errs}"
-    assert errs[-1] < 2e-8  # measured 1.01e-8 (docs/fe_solver.md)
+    np.testing.assert_allclose(errs, expected, rtol=0.02)
 
 
 def test_mesh_size_and_quality():
-    cm = mesh_polygon(circle(0.5), 0.05)
+    """A mesh that meets its size target s is a unit mesh in the metric of s: its edges have lengths in
+    [s / sqrt(2), sqrt(2) s] (the definition used by metric-based meshers, gmsh's among them), so their
+    median is there whatever the gmsh version."""
+    s = 0.05
+    cm = mesh_polygon(circle(0.5), s)
     x = cm.mesh.geometry.x[:, :2]
     cells = compat.geometry_dofmap(cm.mesh)
     e = [np.linalg.norm(x[cells[:, i]] - x[cells[:, (i + 1) % 3]], axis=1) for i in range(3)]
     edges = np.concatenate(e)
-    assert 0.035 < np.median(edges) < 0.065
+    assert s / math.sqrt(2) <= np.median(edges) <= math.sqrt(2) * s, np.median(edges)
     # minimum angle by the law of cosines
     a, b, c = e
     ang = np.arccos(np.clip((b**2 + c**2 - a**2) / (2 * b * c), -1, 1))

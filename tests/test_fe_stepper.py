@@ -15,6 +15,11 @@ from fem_cell.levelset.distance import signed_distance
 from fem_cell.levelset.grid import Grid
 from fem_cell.scene import scene_from_dict
 
+from conftest import table_bound
+
+#: The grid spacings of the balance table (``python -m fem_cell.fe.verify --balances``, first ladder).
+HS_BALANCE = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
+
 
 def _scene(h=1 / 30, T=0.05, terms=("protrusion", "curvature", "flux"), fe=None, extent=(-1.0, 2.0, -1.0, 1.0),
            radius=0.5):
@@ -79,22 +84,38 @@ def short_run():
 
 
 def test_full_pipeline_balances(short_run):
+    """The run-time balances of the short run (h = 1/30, mesh 0.05, T = 0.03), bounded by the fitted model of
+    their table over h (``python -m fem_cell.fe.verify --balances``, first ladder; mesh = 1.5 h):
+
+    h       max |area_balance|   max |transfer_excess| / M   flux_integral   cells ratio
+    1/15    5.743e-02            2.253e-05                   0.727976        1.178
+    1/20    5.414e-02            1.434e-05                   0.745714        1.119
+    1/30    8.428e-02            6.839e-06                   0.740059        1.059
+    1/45    2.359e-02            3.150e-06                   0.730324        1.045
+    rate    0.63                 1.80
+    (area: first-order stages and contour noise; transfer: interpolation onto the new mesh, O(h^2))
+    """
     st, rows = short_run
     last = rows[-1]
     assert last["newton_its"] <= 4
-    # a mesher that meets its size target: cells ~ area / (sqrt(3)/4 size^2) (equilateral), a little more for the
-    # boundary (measured ratio ~1.1 with gmsh 4.11); not a window on one gmsh version's count
+    # a mesher that meets its size target s makes a unit mesh: edges in [s / sqrt(2), sqrt(2) s] (see
+    # test_fe_meshing), near-equilateral cells of area sqrt(3)/4 l^2, so cells x sqrt(3)/4 s^2 / area lies in
+    # [1/2, 2] whatever the gmsh version
     ratio = last["cells"] * (math.sqrt(3) / 4 * st.opts.mesh_size**2) / st.solver.area
-    assert 0.8 < ratio < 1.6, (last["cells"], ratio)
+    assert 0.5 <= ratio <= 2.0, (last["cells"], ratio)
     # Backward Euler on a fixed mesh keeps the mass identity exactly (consistent flux), so the
     # residual of dM/dt is the transfer's excess mass over the step: mass_balance * dt = transfer_excess.
+    excess = table_bound(HS_BALANCE, (2.253e-05, 1.434e-05, 6.839e-06, 3.150e-06), 1 / 30)
     for r in rows[2:]:
         assert abs(r["mass_balance"] * r["dt"] - r["transfer_excess"]) < 1e-8 * r["mass"], r
-        assert abs(r["transfer_excess"]) < 1e-5 * r["mass"]  # measured 7e-6 relative (h = 1/30, mesh 0.05)
-    # dA/dt is about -2 (-2 pi C2 dominates); the level set and the splitting are first order
+        assert abs(r["transfer_excess"]) < excess * r["mass"], (r, excess)
+    # dA/dt = A P - 2 pi C2 - integral |grad b| ds (about -2): its residual checks the flux that moves the
+    # boundary (the flux integral ~0.74 to the bound ~0.13), the mass identity above the flux of the b solve
     dA = [r["area_balance"] for r in rows[2:]]
-    assert max(abs(x) for x in dA) < 0.15
-    assert 0.3 < last["flux_integral"] < 1.0  # |grad b| ~ 0.1-0.3 on a perimeter of ~3
+    bound = table_bound(HS_BALANCE, (5.743e-02, 5.414e-02, 8.428e-02, 2.359e-02), 1 / 30)
+    assert max(abs(x) for x in dA) < bound, (dA, bound)
+    # b < b0 inside (b is consumed at rate gamma), so d b/d n > 0 on the boundary
+    assert last["flux_integral"] > 0
     assert np.all(np.isfinite([last[k] for k in ("area", "perimeter", "xc", "yc", "mass", "maxV")]))
 
 

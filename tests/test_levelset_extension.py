@@ -11,6 +11,8 @@ from fem_cell.levelset import Grid, extend_from_boundary, zero_contours
 from fem_cell.levelset.exact import circle_distance
 from fem_cell.levelset.extension import closest_point_values
 
+from conftest import table_bound
+
 HS = [0.1, 0.05, 0.025, 0.0125]
 C0 = (0.0137, -0.0071)
 
@@ -48,7 +50,10 @@ def test_circle_band_second_order():
     rate = observed_rate(HS, errs)
     # measured 2.0: the polygon's vertices are O(h^2) off the circle and the linear interpolation is O(h^2)
     assert rate >= 2.0 - 0.2, f"extension: observed rate {rate:.2f}; errors {errs}"
-    assert errs[-1] < 2e-3, f"extension: finest error {errs[-1]:.2e} (measured 1.5e-3)"
+    # the finest level against the fitted model of the measured table (this test's levels: 7.437e-2, 2.211e-2,
+    # 5.795e-3, 1.501e-3 at h = 0.1 ... 0.0125)
+    bound = table_bound(HS, (7.437e-2, 2.211e-2, 5.795e-3, 1.501e-3), HS[-1])
+    assert errs[-1] < bound, f"extension: finest error {errs[-1]:.2e}, bound {bound:.2e}"
 
 
 def test_several_polygons_and_whole_grid():

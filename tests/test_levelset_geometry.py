@@ -166,7 +166,12 @@ def test_normal_angle_range_and_values():
     m = np.abs(d) < 0.1
     ex = np.arctan2(Y - 0.007, X - 0.013)
     err = np.abs(np.angle(np.exp(1j * (phi - ex))))[m]
-    assert err.max() < 2.5e-3  # measured 1.8e-3: central differences of a cone, O(h^2/r^2) at r >= 0.4
+    # central differences of the cone r: D u = grad u + h^2/6 (u_xxx, u_yyy) + O(h^4), u_xxx = -3 x y^2 / r^5,
+    # so the gradient's direction is off by at most h^2/6 |(u_xxx, u_yyy)| = h^2 |sin 2 theta| / (4 r^2) <= h^2/(4 r^2)
+    # (measured: at most 0.50 of it; the O(h^4/r^4) rest is below 2 % of it here)
+    r = np.hypot(X - 0.013, Y - 0.007)[m]
+    bound = g.h**2 / (4 * r**2)
+    assert np.all(err <= 1.02 * bound), (err / bound).max()
 
 
 @pytest.mark.parametrize(

@@ -47,8 +47,14 @@ def test_node_values_near_the_cell_unchanged():
     exact = signed_distance(g2, poly)
     old = (slice(0, g.nx - di), slice(-dj, None))  # the nodes that were on the old grid keep their values
     assert np.max(np.abs(p2 - exact)[old]) < 1e-14
-    # the entering nodes get the distance to the marching-squares contour: O(h^2) from the exact one
-    assert np.max(np.abs(p2 - exact)) < 3e-3  # measured 1.5e-3
+    # the entering nodes get the distance to the marching-squares contour, which differs from the exact
+    # distance by at most the contour's distance to the curve: a contour vertex is off by the linear
+    # interpolation error of psi along its grid edge, h^2/8 max psi'' (psi'' <= kappa / (1 - kappa h) within h
+    # of the curve), a chord (<= sqrt(2) h) by its sagitta kappa h^2/4; kappa_max = b/a^2 for this ellipse
+    # (a = 0.4, b = 0.7). Measured 1.5e-3 against the bound 5.3e-3.
+    kappa = 0.7 / 0.4**2
+    bound = 3 / 8 * kappa * g.h**2 / (1 - kappa * g.h)
+    assert np.max(np.abs(p2 - exact)) < bound, (np.max(np.abs(p2 - exact)), bound)
     assert np.all(b2 == 20.0)
 
 

@@ -46,11 +46,29 @@ def test_fixed_point_reaches_tolerance_from_two_starts(two_starts):
     assert np.max(np.abs(a.g(gphi) - b.g(gphi))) <= 2 * st.tol * np.max(np.abs(a.g(gphi)))
 
 
-def test_fixed_point_contracts(two_starts):
-    """The residual falls geometrically; the contraction factor (measured ~0.05) is well below 1."""
+@pytest.fixture(scope="module")
+def spectrum(two_starts):
+    """The eigenvalues of DT_h at the fixed point: one difference Jacobian of F = T_h - I (the continuation's
+    Newton, an independent route to the linearised map: 10 evaluations of T_h on the same mesh size)."""
+    from fem_cell.traveling.continuation import CosineMap, newton_fixed_point
+
     _, a, _ = two_starts
+    new = newton_fixed_point(CosineMap(PARAMS, TravelingSettings(mode="fixed-point", **COARSE)), a.g_next.a,
+                             tol=0.0, max_it=1)
+    return np.linalg.eigvals(new.jacobian + np.eye(len(new.a)))
+
+
+def test_fixed_point_contracts(two_starts, spectrum):
+    """Picard iteration near its fixed point is the power method of DT_h: the residual ratios tend to the
+    spectral radius rho(DT_h), by a factor |lambda_2 / lambda_1| per step (measured: rho = 0.0501 from the
+    mode lambda = -0.0501, the next |lambda| 0.026; ratios 0.0505, 0.0504, 0.0501, ...). So the last ratio
+    is rho to 2 % (after five steps (0.026/0.05)^5 = 4 % of a subdominant part that starts below half), and
+    no ratio is above rho by more than the first step's 2 % of that part."""
+    _, a, _ = two_starts
+    rho = float(np.abs(spectrum).max())
     c = [r["contraction"] for r in a.history[2:]]
-    assert max(c) < 0.2, c
+    assert rho < 1 and c[-1] == pytest.approx(rho, rel=0.02), (rho, c)
+    assert max(c) <= 1.02 * rho, (rho, c)
 
 
 def test_fixed_point_is_a_fixed_point(two_starts):
@@ -207,12 +225,18 @@ def test_without_flux_term_the_answer_is_the_circle_of_g_zero(mode):
     assert r.area == pytest.approx(s0**2 / math.pi, rel=1e-9)
 
 
-def test_damping_converges_to_the_same_fixed_point(two_starts):
-    """omega = 0.5: contraction about 1 - omega (1 - 0.05) = 0.525, the same fixed point."""
+def test_damping_converges_to_the_same_fixed_point(two_starts, spectrum):
+    """omega = 0.5: the damped map (1 - omega) I + omega T_h has the eigenvalues mu = 1 - omega + omega lambda.
+    A residual made of several modes falls by a factor between the smallest and the largest |mu| per step
+    (exactly so in the eigenbasis norm; the residual is a sup norm of g: 0.01 of margin). Measured: mu from
+    0.475 (lambda = -0.0501, the mode the constant start excites most) to 0.513; ratios 0.4758 ... 0.4769,
+    rising as the mu = 0.513 mode takes over. The same fixed point to within tol / (1 - max mu)."""
     st, a, _ = two_starts
-    r = iterate(PARAMS, TravelingSettings(mode="fixed-point", tol=1e-8, damping=0.5, **COARSE),
+    omega = 0.5
+    r = iterate(PARAMS, TravelingSettings(mode="fixed-point", tol=1e-8, damping=omega, **COARSE),
                 g0=lambda p: 0.2 + 0.0 * p)
     assert r.converged
+    mu = np.abs(1 - omega + omega * spectrum)
     c = [h["contraction"] for h in r.history[3:]]
-    assert max(c) < 0.6 and min(c) > 0.45, c
+    assert mu.min() - 0.01 <= min(c) and max(c) <= mu.max() + 0.01, (mu, c)
     assert abs(r.s0 - a.s0) <= 2 * st.tol * a.s0 / (1 - max(c)) and abs(r.k - a.k) <= 4 * st.tol * a.k / (1 - max(c))

@@ -53,7 +53,7 @@ from ..levelset.geometry import area_subcell
 from ..levelset.grid import Grid
 from ..levelset.window import recenter
 from ..model import area_rate, mass_rate, protrusion_coefficients
-from ..scene import SCHEMA, Scene, options_from_section
+from ..scene import SCHEMA, Scene, check_fe_mesh_size, options_from_section
 from ..shapes import polygon_area, polygon_centroid, polygon_perimeter
 from ..stages import StageTimer
 from .actin import ActinSolver, NewtonInfo
@@ -199,9 +199,7 @@ class FEStepper:
         self.steps = 0
         self.velocity_lag = 1
         self.follow = bool(scene["grid.follow"])
-        if o.mesh_size > 0.25 * math.sqrt(max(polygon_area(scene.polygon), 0.0)):
-            raise SceneError(f"{scene.source}: method.fe.mesh_size = {o.mesh_size:g} is too coarse for a cell "
-                             f"of area {polygon_area(scene.polygon):.3g}: use at most a quarter of sqrt(area)")
+        check_fe_mesh_size(scene)
         self.solver = None
         if p.solves_b:
             self.solver = ActinSolver(p, degree=o.degree, scheme=o.b_scheme, rtol=o.newton_rtol,

@@ -9,6 +9,8 @@ Run ``python -m fem_cell.fe.verify`` to print the tables of ``docs/fe_solver.md`
   ``"flux"`` against the ODE ``R' = A - C2/R``, ``xc' = B``;
 * :func:`flux_free_circle_dt`: the same at fixed h and a ladder of fixed steps (the order in time
   of ``method.fe.coupling``).
+* :func:`pipeline_balances`: the whole stepper with b, its run-time balances (area rate, transfer
+  excess, flux integral, cell count) against h (``--balances``).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from .meshing import mesh_polygon
 from .exact import ShrinkingDisk, circle, radial_steady
 
 __all__ = ["Errors", "l2_error", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
-           "DtRun", "flux_free_circle_dt", "observed_rate", "table"]
+           "DtRun", "flux_free_circle_dt", "observed_rate", "table", "BalanceRun", "pipeline_balances"]
 
 
 class Errors(NamedTuple):
@@ -271,13 +273,88 @@ def time_tables() -> str:
     return "\n".join(lines)
 
 
+class BalanceRun(NamedTuple):
+    """The run-time balances of the whole FE pipeline (with b) over a short run at one grid spacing.
+
+    ``area_balance``: the largest ``|dA/dt - area_rate|`` over the steps; ``transfer_excess``: the largest
+    ``|dM - b0 dA|`` of a transfer relative to the mass; ``flux_integral``: ``integral |grad b| ds`` at the end;
+    ``cells_ratio``: cells x ``sqrt(3)/4 mesh_size^2`` / mesh area at the end.
+    """
+
+    h: float
+    mesh_size: float
+    steps: int
+    area_balance: float
+    transfer_excess: float
+    flux_integral: float
+    cells_ratio: float
+    seconds: float
+
+
+def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str = "first") -> BalanceRun:
+    """The circle (R = 0.5, the paper's model with b) through the FE stepper to ``T``; its balances.
+
+    The first two diagnostics rows are skipped for the first coupling (the first step starts from b = b0, whose
+    flux is not yet the mesh's consistent one) and the first row for the second (as the tests do).
+    """
+    from ..scene import scene_from_dict
+    from .stepper import FEStepper
+
+    sc = scene_from_dict({
+        "shape": {"kind": "circle", "radius": 0.5}, "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h},
+        "time": {"T": T}, "method": {"name": "fe", "fe": {"mesh_size": mesh_size, "coupling": coupling}},
+        "output": {"fields": False, "plots": False}})
+    start = time.perf_counter()
+    st = FEStepper(sc)
+    rows = [st.diagnostics()]
+    dt = st.suggested_dt()
+    while st.t < T - 1e-12:
+        st.advance(min(dt, T - st.t))
+        rows.append(st.diagnostics())
+    skip = 2 if coupling == "first" else 1
+    last = rows[-1]
+    excess = [abs(r["transfer_excess"]) / r["mass"] for r in rows[skip:] if r["transfer_excess"] is not None]
+    return BalanceRun(h, mesh_size, st.steps, max(abs(r["area_balance"]) for r in rows[skip:]),
+                      max(excess, default=math.nan), last["flux_integral"],
+                      last["cells"] * math.sqrt(3) / 4 * mesh_size**2 / st.solver.area, time.perf_counter() - start)
+
+
+#: The balance ladders: (coupling, T, mesh_size / h, the grid spacings). The first is the FE stepper test's
+#: short run (h = 1/30, mesh 0.05, T = 0.03), the second the coupling test's (h = 1/20, mesh 0.05, T = 0.02).
+BALANCE_LADDERS = (("first", 0.03, 1.5, (1 / 15, 1 / 20, 1 / 30, 1 / 45)),
+                   ("second", 0.02, 1.0, (1 / 10, 1 / 14, 1 / 20, 1 / 28)))
+
+
+def balance_tables() -> str:
+    """Markdown tables of :func:`pipeline_balances` over :data:`BALANCE_LADDERS` (``--balances``)."""
+    lines = []
+    for coupling, T, ratio, hs in BALANCE_LADDERS:
+        runs = [pipeline_balances(h, ratio * h, T, coupling) for h in hs]
+        lines += ["", f"**Circle with b, coupling {coupling}, T = {T:g}, mesh_size = {ratio:g} h**", "",
+                  "| h | mesh | steps | max abs area_balance | max transfer_excess / M | flux_integral | "
+                  "cells ratio | s |", "|---|---|---|---|---|---|---|---|"]
+        for r in runs:
+            lines.append(f"| 1/{1 / r.h:.0f} | {r.mesh_size:.4g} | {r.steps} | {r.area_balance:.3e} | "
+                         f"{r.transfer_excess:.3e} | {r.flux_integral:.6f} | {r.cells_ratio:.3f} | {r.seconds:.1f} |")
+        dflux = [abs(b.flux_integral - a.flux_integral) for a, b in zip(runs, runs[1:])]
+        lines.append(f"| lsq rate | | | {observed_rate(hs, [r.area_balance for r in runs]):.2f} | "
+                     f"{observed_rate(hs, [r.transfer_excess for r in runs]):.2f} | "
+                     f"{observed_rate(hs[1:], dflux):.2f} (differences) | | |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="drop the finest level")
     ap.add_argument("--circle-only", action="store_true", help="only the flux-free circle table")
     ap.add_argument("--time", action="store_true", help="only the orders in dt at fixed h (method.fe.coupling)")
     ap.add_argument("--cfl", action="store_true", help="only the flux-free circle at cfl 0.5, 0.75, 1 (both couplings)")
+    ap.add_argument("--balances", action="store_true",
+                    help="only the run-time balances of the pipeline with b against h (the FE stepper tests' bounds)")
     args = ap.parse_args(argv)
+    if args.balances:
+        print(balance_tables())
+        return
     if args.cfl:
         print("| coupling | cfl | steps | err R | err xc |\n|---|---|---|---|---|")
         for c in ("first", "second"):

@@ -39,7 +39,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import root
 
 from ..errors import SolverFailure
-from ..model import ModelParams, protrusion_coefficients
+from ..model import ModelParams, protrusion_coefficients, traveling_domain_problem
 
 __all__ = ["TravelingShape", "circle_solution", "quadrature_guess", "solve_shape", "even_extension"]
 
@@ -108,11 +108,9 @@ def even_extension(g: GFunc) -> GFunc:
 
 
 def _check_params(params: ModelParams) -> None:
-    if "curvature" not in params.terms or params.C2 <= 0:
-        raise ValueError("params: the traveling domain needs the curvature term with C2 > 0 "
-                         f"(kappa = dphi/ds is the ODE); got terms={params.terms}, C2={params.C2}")
-    if "protrusion" not in params.terms:
-        raise ValueError(f"params: the traveling domain needs the protrusion term; got terms={params.terms}")
+    problem = traveling_domain_problem(params.terms, params.C2)
+    if problem is not None:
+        raise ValueError(f"params: {problem}")
 
 
 def circle_solution(params: ModelParams, c: float) -> tuple[float, float]:
