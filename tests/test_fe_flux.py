@@ -13,6 +13,9 @@ from fem_cell.model import ModelParams
 from fem_cell.fe.meshing import mesh_polygon
 from fem_cell.shapes import polygon_area, polygon_perimeter, shape_polygon
 
+from conftest import table_bound
+from fe_tables import TABLES
+
 EPS = math.sqrt(np.finfo(float).eps)
 
 
@@ -55,7 +58,9 @@ def test_flux_close_to_radial_reference_on_a_coarse_mesh():
     ref = radial_steady(0.5, p.b0, p.gamma)
     cm = mesh_polygon(circle(0.5), 0.1, order=2)
     b, _ = solve_steady(cm, p, degree=2)
-    assert np.abs(b.solver.flux().grad_b / ref.grad_b - 1).max() < 4e-3  # measured 3.4e-3
+    # the P2 curved steady-disk table's flux_max column (the same computation at h = 0.1 ... 0.0125), at h = 0.1
+    hs, cols = TABLES["steady P2 curved"]
+    assert np.abs(b.solver.flux().grad_b / ref.grad_b - 1).max() < table_bound(hs, cols["flux_max"], 0.1)
 
 
 def test_flux_bad_arguments():

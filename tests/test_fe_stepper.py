@@ -15,7 +15,7 @@ from fem_cell.levelset.distance import signed_distance
 from fem_cell.levelset.grid import Grid
 from fem_cell.scene import scene_from_dict
 
-from conftest import table_bound
+from conftest import TABLE_MARGIN, table_bound
 
 #: The grid spacings of the balance table (``python -m fem_cell.fe.verify --balances``, first ladder).
 HS_BALANCE = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
@@ -68,8 +68,12 @@ def test_flux_free_circle_follows_the_ode():
     eR, ex = [r[0] for r in res], [r[1] for r in res]
     rate = observed_rate(hs, ex)
     assert rate >= 2 - 0.2, f"xc: observed rate {rate:.2f}, errors {ex}"
-    assert ex[-1] < 3e-4, ex
-    assert max(eR[2:]) < 3e-4, eR
+    # the table of docs/fe_solver.md (``python -m fem_cell.fe.verify --circle-only``, h = 1/12 ... 1/90):
+    # xc at the fitted model of its column; R, which does not converge over this range, at the largest of the
+    # levels from 1/27 on, both with the table margin
+    table_h = (1 / 12, 1 / 18, 1 / 27, 1 / 40, 1 / 60, 1 / 90)
+    assert ex[-1] < table_bound(table_h, (5.823e-3, 3.004e-3, 1.254e-3, 4.747e-4, 1.478e-4, 7.413e-5), hs[-1]), ex
+    assert max(eR[2:]) < TABLE_MARGIN * max(2.344e-5, 1.743e-4, 1.892e-4, 1.238e-4), eR
 
 
 @pytest.fixture(scope="module")

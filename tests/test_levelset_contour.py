@@ -49,20 +49,34 @@ def test_contour_through_nodes_has_no_duplicates():
     assert polygon_signed_area(p) == pytest.approx(1.0, rel=1e-12)
 
 
+def _circle_area_bound(R: float, h: float) -> float:
+    """A-priori bound on |area of the marching-squares contour - pi R^2| for a circle's distance function.
+
+    A contour vertex is off the circle by the linear interpolation error of psi along its grid edge, at most
+    h^2/8 max psi'' with psi'' <= kappa / (1 - kappa h) within h of it; a chord (<= sqrt(2) h) by its sagitta
+    kappa h^2/4. The contour is within H = 3 kappa h^2 / (8 (1 - kappa h)) of the circle, so the areas differ by
+    at most perimeter x H.
+    """
+    kappa = 1.0 / R
+    return 2 * math.pi * R * 3 * kappa * h**2 / (8 * (1 - kappa * h))
+
+
 def test_two_components_and_a_hole():
     g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.025)
     X, Y = g.mesh()
     two = np.minimum(circle_distance(X, Y, (-0.5, 0.0), 0.3), circle_distance(X, Y, (0.45, 0.05), 0.2))
     cs = contour_set(two, g)
     assert (cs.n_components, cs.n_holes) == (2, 0)
-    assert cs.areas[0] == pytest.approx(math.pi * 0.09, rel=2e-3)  # largest first
-    assert cs.areas[1] == pytest.approx(math.pi * 0.04, rel=5e-3)  # measured 3.3e-3 at R/h = 8
+    assert abs(cs.areas[0] - math.pi * 0.09) <= _circle_area_bound(0.3, g.h)  # largest first
+    assert abs(cs.areas[1] - math.pi * 0.04) <= _circle_area_bound(0.2, g.h)
     outer = shape_polygon("circle", CENTER, 4000, radius=0.6)
     hole = shape_polygon("circle", CENTER, 4000, radius=0.25)[::-1]
     cs = contour_set(signed_distance(g, [outer, hole]), g)
     assert (cs.n_components, cs.n_holes) == (1, 1)
     assert cs.areas[1] < 0 and polygon_signed_area(cs.polygons[1]) < 0, "a hole is clockwise"
-    assert cs.areas.sum() == pytest.approx(math.pi * (0.36 - 0.0625), rel=2e-3)
+    # the 4000-gons are within 0.6 (2 pi / 4000)^2 / 8 < 1e-6 of their circles
+    bound = _circle_area_bound(0.6, g.h) + _circle_area_bound(0.25, g.h)
+    assert abs(cs.areas.sum() - math.pi * (0.36 - 0.0625)) <= bound
 
 
 def test_touching_the_edge():
