@@ -10,6 +10,8 @@ from fem_cell.errors import SceneError, SolverFailure
 from fem_cell.fd import load_stepper, make_stepper
 from fem_cell.scene import load_scene, scene_from_dict
 
+from conftest import table_bound
+
 B0 = 20.0
 
 
@@ -220,8 +222,9 @@ def test_balance_identities_converge():
         ea.append(np.abs(diag["area_balance"][1:]).max())
         em.append(np.abs(diag["mass_balance"][1:]).max())
     ra, rm = lsq_rate(hs, ea), lsq_rate(hs, em)
-    assert ra >= 0.73 - 0.2 and ea[-1] < 0.06, (ra, ea)
-    assert rm >= 0.94 - 0.2 and em[-1] < 2.0, (rm, em)
+    # the finest level against the fitted model of the measured table above
+    assert ra >= 0.73 - 0.2 and ea[-1] < table_bound(hs, (0.123, 0.080, 0.045), hs[-1]), (ra, ea)
+    assert rm >= 0.94 - 0.2 and em[-1] < table_bound(hs, (6.04, 3.19, 1.65), hs[-1]), (rm, em)
 
 
 def test_checkpoint_of_a_moved_window(tmp_path):

@@ -83,6 +83,8 @@ def test_parse_range_and_params():
     (["--continue", "beta=6:4"], "need A < B"),
     (["--continue", "beta=1:2", "--mode", "paper"], "--mode paper"),
     (["--points", "3"], "go with --continue"),
+    (["--continue", "beta=4:6", "--points", "1"], "--points 1: must be an integer >= 2"),
+    (["--continue", "beta=4:6", "--step", "0"], "--step 0: must be a number > 0"),
     (["--continue", "beta=4:6", "--set", 'model.terms=["protrusion", "flux"]'], "the traveling domain needs 'curvature'"),
 ])
 def test_cli_bad_input_one_line_exit_2(args, words, capsys, tmp_path):

@@ -13,6 +13,8 @@ from fem_cell.shapes import polygon_area, read_polygon_file
 from fem_cell.traveling import TravelingSettings, iterate, run_traveling
 from fem_cell.traveling.fits import CosineSeries, cosine_fit, polyfit_shift
 
+from conftest import table_bound
+
 PARAMS = ModelParams()
 EPS = math.sqrt(np.finfo(float).eps)
 COARSE = dict(mesh_size=0.05, n=400)
@@ -168,16 +170,21 @@ def _diff_rate(rows, key):
     return float(np.polyfit(np.log(h[:-1]), np.log(d), 1)[0]), d
 
 
-@pytest.mark.parametrize("mode, expected, bound", [
-    ("fixed-point", 2.0, 1.5e-4),
-    pytest.param("paper", 1.0, 5e-3, marks=pytest.mark.slow),  # 15 iterations per level: ~25 s
+#: d k = |k(h) - k(h/2)| at h = 0.04, 0.02, 0.01, P1 (docs/traveling.md, ``python -m
+#: fem_cell.traveling.convergence --degree 1``, n = 2000).
+DK_TABLE = {"fixed-point": (3.10e-04, 7.77e-05, 1.92e-05), "paper": (5.75e-03, 2.84e-03, 1.42e-03)}
+
+
+@pytest.mark.parametrize("mode, expected", [
+    ("fixed-point", 2.0),
+    pytest.param("paper", 1.0, marks=pytest.mark.slow),  # 15 iterations per level: ~25 s
 ])
-def test_mesh_convergence_p1(mode, expected, bound):
+def test_mesh_convergence_p1(mode, expected):
     """s0, k, area against the mesh size (h = 0.08 ... 0.01, P1): fixed point order 2, paper mode order 1.
 
     Measured with n = 1000: d k = |k(h) - k(h/2)| ending at 7.8e-5 (fixed point, h = 0.02) and 2.8e-3
-    (paper mode); the tables for h = 0.04 ... 0.005 are in docs/traveling.md. ``bound`` is on that
-    finest difference of k (about 2x margin).
+    (paper mode); the tables for h = 0.04 ... 0.005 are in docs/traveling.md. The finest difference of k is
+    bounded by the fitted model of that table's d k column (:data:`DK_TABLE`) at h = 0.02.
     """
     from fem_cell.traveling.convergence import study
 
@@ -186,7 +193,8 @@ def test_mesh_convergence_p1(mode, expected, bound):
         r, d = _diff_rate(rows, key)
         assert r >= expected - 0.2, f"{mode} {key}: observed order {r:.2f}, differences {d}"
     _, dk = _diff_rate(rows, "k")
-    assert dk[-1] < bound, dk
+    bound = table_bound((0.04, 0.02, 0.01), DK_TABLE[mode], 0.02)
+    assert dk[-1] < bound, (dk, bound)
 
 
 @pytest.mark.slow

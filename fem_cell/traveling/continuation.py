@@ -59,12 +59,26 @@ from .fixedpoint import PHI_CHECK, TravelingSettings, iterate, paper_initial_g
 from .shooting import TravelingShape, solve_shape
 
 __all__ = ["CONTINUABLE", "CosineMap", "NewtonResult", "newton_fixed_point", "BranchPoint", "Branch",
-           "continue_branch", "params_at", "parse_range"]
+           "continue_branch", "check_points_step", "params_at", "parse_range"]
 
 log = logging.getLogger(__name__)
 
 #: Model parameters the branch can be followed in.
 CONTINUABLE = ("beta", "Vd", "C2", "b0", "gamma")
+
+
+def check_points_step(points: int | None, step: float | None) -> None:
+    """:class:`SceneError` (one line) unless the branch's targets are given by ``points >= 2`` or ``step > 0``.
+
+    Neither given: the default of 20 points. The one place of this check (:func:`continue_branch` and
+    :func:`run_continuation`).
+    """
+    if points is not None and step is not None:
+        raise SceneError(f"continuation: --points {points} and --step {step:g}: give one of them, not both")
+    if points is not None and not int(points) >= 2:
+        raise SceneError(f"continuation: --points {points}: must be an integer >= 2")
+    if step is not None and not step > 0:
+        raise SceneError(f"continuation: --step {step:g}: must be a number > 0")
 
 
 def parse_range(spec: str) -> tuple[str, float, float]:
@@ -422,17 +436,12 @@ def continue_branch(params: ModelParams, key: str, start: float, stop: float, *,
         raise SceneError(f"continuation: unknown key {key!r}; allowed: {', '.join(CONTINUABLE)}")
     if not start < stop:
         raise SceneError(f"continuation: need start < stop, got {start:g} >= {stop:g}")
-    if points is not None and step is not None:
-        raise SceneError("continuation: give the number of points or the step, not both")
+    check_points_step(points, step)
     if step is not None:
-        if not step > 0:
-            raise SceneError(f"continuation: the step must be > 0, got {step:g}")
         n_int = max(1, int(math.ceil((stop - start) / step - 1e-9)))
         targets = [min(start + i * step, stop) for i in range(n_int + 1)]
     else:
         n = 20 if points is None else int(points)
-        if n < 2:
-            raise SceneError(f"continuation: --points must be >= 2, got {n}")
         targets = list(np.linspace(start, stop, n))
     st = settings or TravelingSettings(mode="fixed-point")
     tmap = CosineMap(params_at(params, key, start), st)
@@ -531,10 +540,7 @@ def run_continuation(scene: Any, spec: str, points: int | None = None, step: flo
     from . import settings_from_scene
 
     key, a, b = parse_range(spec)
-    if points is not None and points < 2:
-        raise SceneError(f"--points {points}: must be >= 2")
-    if step is not None and not step > 0:
-        raise SceneError(f"--step {step}: must be > 0")
+    check_points_step(points, step)
     base = scene.params if scene is not None else ModelParams()
     st = settings_from_scene(scene, "fixed-point", **{"mesher": "mapped", **options})
     on_point = None
