@@ -125,7 +125,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            choices=("bdf1", "bdf2")),
         "curvature": Key("str", "semi-implicit", "curvature term of the level set", choices=("semi-implicit",
                                                                                                 "explicit")),
-        "coupling": Key("str", "first", "time coupling of the step: 'first' (b by time_scheme on the domain at "
+        "coupling": Key("str", "second", "time coupling of the step: 'first' (b by time_scheme on the domain at "
                         "t^n, then psi moved with that speed: Lie splitting, first order) or 'second' (Heun for "
                         "the whole step: psi* predicted with the speed at t^n, b by BDF2 on the predicted domain, "
                         "psi^{n+1} from the average of the two speeds; second order, time_scheme not used)",

@@ -23,10 +23,12 @@ HS_BALANCE = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
 
 def _scene(h=1 / 30, T=0.05, terms=("protrusion", "curvature", "flux"), fe=None, extent=(-1.0, 2.0, -1.0, 1.0),
            radius=0.5):
+    """The circle; FE with the first-order coupling unless ``fe`` says otherwise: backward Euler on a fixed mesh
+    keeps the discrete mass identity that the balance checks below rely on."""
     return scene_from_dict({
         "model": {"terms": list(terms)}, "shape": {"kind": "circle", "radius": radius},
         "grid": {"extent": list(extent), "h": h}, "time": {"T": T},
-        "method": {"name": "fe", "fe": dict(fe or {})}, "output": {"fields": True, "plots": False}})
+        "method": {"name": "fe", "fe": {"coupling": "first", **(fe or {})}}, "output": {"fields": True, "plots": False}})
 
 
 def _run(st, T):
@@ -217,9 +219,10 @@ def test_mesh_size_too_coarse_is_a_scene_error():
 
 
 @pytest.mark.parametrize("fe", [{"degree": 2, "curved": True}, {"time_scheme": "bdf2"},
-                                {"curvature": "explicit"}])
+                                {"curvature": "explicit"}, {"coupling": "second"}])
 def test_options_run_and_agree(fe, short_run):
-    """P2 on curved meshes, BDF2 and explicit curvature give nearly the same cell after a short run."""
+    """P2 on curved meshes, BDF2, explicit curvature and the second-order coupling give nearly the same cell
+    after a short run."""
     ref, _ = short_run
     st = _run(make_stepper(_scene(1 / 30, 0.03, fe=fe)), 0.03)
     d, r = st.diagnostics(), ref.diagnostics()

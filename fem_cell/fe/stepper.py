@@ -21,7 +21,7 @@ boundary fields come from the spline fitted to the contour.
 
 ``method.fe.coupling = "first"``: ``b^{n+1}`` is solved on ``Omega^n`` and the
 boundary then moves with the flux of ``b^{n+1}`` (a first-order splitting of
-the geometry from b). ``"second"``: Heun's method for the whole step::
+the geometry from b). ``"second"`` (the default): Heun's method for the whole step::
 
     V^n         at the boundary of psi^n, with |grad b^n| of the previous step's b (its boundary
                 projected onto this one)                                        fe.boundary

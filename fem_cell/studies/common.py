@@ -59,6 +59,7 @@ class Case:
     paper_values: dict[str, float] = field(default_factory=dict)  # the run's own summary values at T
     boundary: np.ndarray | None = None
     wall_s: float = math.nan
+    cpu_s: float = math.nan  # CPU time of this process during the run: the cost on a machine that is not idle
     stage_times: dict[str, float] = field(default_factory=dict)
     steps: int = 0
     dt: float = math.nan
@@ -77,7 +78,7 @@ def run_case(scene: Scene, out_dir: Path, label: str, settings: Mapping[str, Any
 
     settings = dict(settings or {})
     scene = scene.with_changes(**{"output.fields": False, "output.plots": False, **settings})
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     case = Case(label=label, method=scene.method, settings=settings, status="ok")
     try:
         stepper = make_stepper(scene)
@@ -91,7 +92,7 @@ def run_case(scene: Scene, out_dir: Path, label: str, settings: Mapping[str, Any
         case.max_b = float(d.get("max_b", math.nan))
     except SolverFailure as exc:
         case.status, case.message = "failed", str(exc).split("; outputs up to")[0]
-    case.wall_s = time.perf_counter() - t0
+    case.wall_s, case.cpu_s = time.perf_counter() - t0, time.process_time() - c0
     log.info("%s: %s in %.2f s %s", label, case.status, case.wall_s, case.values)
     return case
 

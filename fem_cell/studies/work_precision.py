@@ -194,6 +194,9 @@ COUPLING_KEY = "method.fe.coupling"
 #: at 0.04 within 1e-8 of the mesh limit, docs/traveling.md).
 REFERENCE_SETTINGS = {"degree": 2, "curved": True, "mesh_size": 0.04}
 SETTLED_QUANTITIES = ("area", "perimeter", "speed")
+#: The cost the settled-state chart compares: CPU seconds of the run (its wall time on an idle core, and
+#: nearly independent of what else a shared machine runs; both are in the table).
+COST = "cpu_s"
 
 
 def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[str, Any]]]:
@@ -277,7 +280,7 @@ def _work_precision_traveling(scene: Scene, out: Path, quick: bool) -> dict[str,
         case = run_case(base, out / "runs", label, settings)
         row: dict[str, Any] = {"family": family, "method": method, "h": h,
                                "cfl": settings.get("method.fe.cfl", math.nan), "steps": case.steps, "dt": case.dt,
-                               "wall_s": case.wall_s, "status": case.status}
+                               "wall_s": case.wall_s, "cpu_s": case.cpu_s, "status": case.status}
         if case.status == "ok":
             st = settled_state(out / "runs" / label / "diagnostics.csv", method, t_from)
             for q in SETTLED_QUANTITIES:
@@ -297,15 +300,16 @@ def _work_precision_traveling(scene: Scene, out: Path, quick: bool) -> dict[str,
           f"area {ref['area']:.8g}, perimeter {ref['perimeter']:.8g}, speed k {ref['speed']:.8g}.\n\n",
           f"Each run: the scene's shape, a {2 * WINDOW_HALF:g} x {2 * WINDOW_HALF:g} window following the cell, "
           f"T = {T:g}; settled state over t in [{t_from:g}, {T:g}] (time-mean area and perimeter, least-squares "
-          "speed of the centroid). Error: the largest relative error of the three. Wall times: one process, one "
-          "run after the other, on the machine that ran the command.\n\n",
+          "speed of the centroid). Error: the largest relative error of the three. Cost: the CPU seconds of the "
+          "run's process (cpu_s; the chart and the verdict), with its wall seconds beside them (wall_s, which "
+          "also counts what else the machine ran meanwhile); one run after the other.\n\n",
           _pct_table(rows), f"\n![work-precision](work_precision.png)\n\n{verdict}\n"]
     (out / "work_precision.md").write_text("".join(md))
     return {"rows": rows, "verdict": verdict, "reference": ref, "reference_family": "traveling domain"}
 
 
 def _pct_table(rows: list[dict]) -> str:
-    cols = ["family", "h", "cfl", "steps", "wall_s", "err_area", "err_perimeter", "err_speed", "error", "status"]
+    cols = ["family", "h", "cfl", "steps", "wall_s", "cpu_s", "err_area", "err_perimeter", "err_speed", "error", "status"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
 
     def cell(r: dict, c: str) -> str:
@@ -334,18 +338,18 @@ def _settled_verdict(rows: list[dict]) -> str:
     for f in fd:
         better = [r for r in fe if r["error"] <= f["error"]]
         if better:
-            r = min(better, key=lambda r: r["wall_s"])
-            parts.append(f"FD h = 1/{1 / f['h']:.0f} (error {f['error']:.2%}, {f['wall_s']:.1f} s) is matched by "
+            r = min(better, key=lambda r: r[COST])
+            parts.append(f"FD h = 1/{1 / f['h']:.0f} (error {f['error']:.2%}, {f[COST]:.1f} CPU s) is matched by "
                          f"{r['family']} (h = 1/{1 / r['h']:.0f}, cfl {r['cfl']:g}: {r['error']:.2%} in "
-                         f"{r['wall_s']:.1f} s), {f['wall_s'] / r['wall_s']:.1f}x cheaper.")
+                         f"{r[COST]:.1f} CPU s), {f[COST] / r[COST]:.1f}x cheaper.")
         else:
             parts.append(f"No FE run reached the error of FD h = 1/{1 / f['h']:.0f} ({f['error']:.2%}).")
     for level in (1e-3, 1e-4):
         reach = [r for r in fe if r["error"] <= level]
         if reach:
-            r = min(reach, key=lambda r: r["wall_s"])
+            r = min(reach, key=lambda r: r[COST])
             parts.append(f"Cheapest FE run within {level:.2%}: {r['family']} (h = 1/{1 / r['h']:.0f}, cfl "
-                         f"{r['cfl']:g}), {r['wall_s']:.1f} s.")
+                         f"{r['cfl']:g}), {r[COST]:.1f} CPU s.")
         else:
             parts.append(f"No FE run came within {level:.2%}.")
     return " ".join(parts) if parts else "No run finished."
@@ -363,15 +367,15 @@ def _settled_plot(path: Path, rows: list[dict], verdict: str, T: float, t_from: 
     markers = dict(zip(fams, "os^vDP*X"))
     for fam in fams:
         fr = sorted((r for r in rows if r["family"] == fam and r["status"] == "ok" and r["error"] > 0),
-                    key=lambda r: r["wall_s"])
+                    key=lambda r: r[COST])
         if not fr:
             continue
-        ax.loglog([r["wall_s"] for r in fr], [r["error"] for r in fr], marker=markers[fam], ls="-", label=fam)
+        ax.loglog([r[COST] for r in fr], [r["error"] for r in fr], marker=markers[fam], ls="-", label=fam)
         for r in fr:
             note = f"1/{1 / r['h']:.0f}" + (f", cfl {r['cfl']:g}" if r["method"] == "fe" else "")
-            ax.annotate(note, (r["wall_s"], r["error"]), fontsize=6, alpha=0.75, xytext=(3, 3),
+            ax.annotate(note, (r[COST], r["error"]), fontsize=6, alpha=0.75, xytext=(3, 3),
                         textcoords="offset points")
-    ax.set_xlabel("wall time (s)")
+    ax.set_xlabel("CPU time of the run (s)")
     ax.set_ylabel("max relative error (area, perimeter, speed)")
     ax.set_title(f"settled state (t in [{t_from:g}, {T:g}]) against the traveling domain")
     ax.grid(True, which="both", alpha=0.3)
