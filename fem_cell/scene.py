@@ -130,6 +130,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                         "the whole step: psi* predicted with the speed at t^n, b by BDF2 on the predicted domain, "
                         "psi^{n+1} from the average of the two speeds; second order, time_scheme not used)",
                         choices=("first", "second")),
+        "outside": Key("str", "extrapolate", "what b gets, when moved to the new mesh, at points outside the old "
+                       "one (where the boundary advanced): 'extrapolate' (the nearest boundary cell's polynomial "
+                       "continued outward: O(d^2) at a distance d; straight-sided meshes, curved ones use 'b0') or "
+                       "'b0' (the boundary value: O(d), which leaves an O(h) error in the flux that a smaller dt "
+                       "does not remove)", choices=("extrapolate", "b0")),
         "cfl": Key("float", 0.5, "advective CFL number of the level set", check=lambda c: 0 < c <= 1,
                    allowed="a number in (0, 1]"),
         "reinit_every": Key("int", 10, "reinitialise psi every J steps", check=lambda n: n >= 1,

@@ -281,3 +281,21 @@ def test_forms_on_a_later_mesh_equal_fresh_ones(degree):
     assert (As - Af).norm() < 1e-12 * Af.norm()
     assert s.area == fresh.area and s.mass() == pytest.approx(fresh.mass(), rel=1e-14)
     assert s._mass(s.b1) == pytest.approx(fresh._mass(fresh.b1), rel=1e-14)
+
+
+def test_growing_disk_bdf2_needs_the_extrapolated_transfer():
+    """The exact disk while it grows (t in [0.05, 0.15], R 0.457 -> 0.538), P2 on straight-sided meshes,
+    BDF2, remeshed every step: the boundary passes dofs of the old mesh every step. With their b
+    continued from the old boundary cell ("extrapolate") the flux integral converges at order 2 in dt;
+    with b = b0 there its error stalls at an O(h) level (measured at h = 0.03, 4/8/16/32 steps:
+    1.23e-1, 3.14e-2, 7.5e-3, 1.5e-3 against 3.2e-2, 2.8e-2, 1.6e-2, 1.4e-2)."""
+    steps = [4, 8, 16]
+    rates = {}
+    for rule in ("extrapolate", "b0"):
+        errs = [moving_disk_errors(0.05, n, degree=2, order=1, scheme="bdf2", t0=0.05, t1=0.15,
+                                   outside=rule).flux_int for n in steps]
+        rates[rule] = (observed_rate([1 / n for n in steps], errs), errs)
+    rate, errs = rates["extrapolate"]
+    assert rate >= 2 - 0.2, f"extrapolate: observed rate {rate:.2f}, errors {errs}"
+    rate_b0, errs_b0 = rates["b0"]
+    assert rate_b0 < 1.0, f"b0: observed rate {rate_b0:.2f}, errors {errs_b0} (expected to stall)"

@@ -40,6 +40,32 @@ def test_transfer_reproduces_polynomials_and_puts_b0_outside(degree):
     assert not np.any(~inside & (np.hypot(x[:, 0], x[:, 1]) < 0.49))
 
 
+@pytest.mark.parametrize("degree", [1, 2])
+def test_extrapolation_outside_reproduces_polynomials(degree):
+    """outside = "extrapolate": a degree-p polynomial is continued exactly (to round-off) to the new dofs outside
+    the old mesh too (each takes the polynomial of the old cell at the nearest boundary edge, which is the
+    polynomial itself)."""
+    old = mesh_polygon(circle(0.5), 0.08)
+    new = mesh_polygon(circle(0.56, center=(0.03, 0.0)), 0.07)
+    V0 = compat.function_space(old.mesh, "Lagrange", degree)
+    u = lambda x: 1.0 + x[0] - 2.0 * x[1] + (x[0] * x[1] - x[1] ** 2 if degree == 2 else 0.0)  # noqa: E731
+    f = fem.Function(V0)
+    f.interpolate(u)
+    V = compat.function_space(new.mesh, "Lagrange", degree)
+    res = transfer([f], old.mesh, V, b0=7.0, outside="extrapolate")
+    x = V.tabulate_dof_coordinates()[:, :2]
+    assert res.outside > 0
+    # the condition of the extension grows with the distance (in cells) outside: 1e-12 at the ring's 0.06
+    assert np.abs(res.functions[0].x.array - u(x.T)).max() < 1e-11
+
+
+def test_unknown_outside_rule_is_refused():
+    old = mesh_polygon(circle(0.5), 0.1)
+    V0 = compat.function_space(old.mesh, "Lagrange", 1)
+    with pytest.raises(ValueError, match="outside must be one of"):
+        transfer([fem.Function(V0)], old.mesh, V0, b0=1.0, outside="zero")
+
+
 def test_step_control_halves_to_the_cfl_limit_and_caps_the_next_step():
     ctl = StepControl(cfl=0.5, h=0.1)  # limit = 0.05 / vmax
     calls = []

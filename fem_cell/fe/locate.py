@@ -145,7 +145,8 @@ class CellLocator:
         self.degree = degree
         nd = 3 if degree == 1 else 6
         self.dofs = np.ascontiguousarray(compat.cell_dofs(V), dtype=np.int64)
-        X = V.tabulate_dof_coordinates()[:, :2]
+        X = self._X = V.tabulate_dof_coordinates()[:, :2]
+        self._boundary = None
         tri = np.ascontiguousarray(X[self.dofs[:, :3]])
         self.aff = _affine(tri)
         lo, hi = tri.reshape(-1, 2).min(axis=0), tri.reshape(-1, 2).max(axis=0)
@@ -160,6 +161,33 @@ class CellLocator:
         """For each point its cell (``-1`` outside the mesh) and barycentric coordinates ``(N, 3)``."""
         pts = np.ascontiguousarray(np.asarray(points, dtype=float)[:, :2])
         return _locate(pts, self.aff, self.x0, self.y0, self.inv, self.nbx, self.nby, self.start, self.items, EPS)
+
+    def nearest_boundary_cell(self, points: NDArray[np.float64]) -> tuple[NDArray[np.int32], NDArray[np.float64]]:
+        """For points outside the mesh: the cell of the nearest boundary edge and the barycentric coordinates
+        of the point in it (some negative: :meth:`evaluate` then extends that cell's polynomial outward).
+
+        The boundary edges (those of one triangle only) and a k-d tree of their midpoints are built on the
+        first call.
+        """
+        if self._boundary is None:
+            from scipy.spatial import cKDTree
+
+            tri = self.dofs[:, :3]
+            edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+            owner = np.tile(np.arange(len(tri), dtype=np.int32), 3)
+            key = np.sort(edges, axis=1)
+            _, first, counts = np.unique(key, axis=0, return_index=True, return_counts=True)
+            once = first[counts == 1]
+            mid = 0.5 * (self._X[edges[once, 0]] + self._X[edges[once, 1]])
+            self._boundary = (cKDTree(mid), owner[once])
+        tree, cell_of = self._boundary
+        pts = np.asarray(points, dtype=float)[:, :2]
+        cells = cell_of[tree.query(pts)[1]].astype(np.int32)
+        a = self.aff[cells]
+        dx, dy = pts[:, 0] - a[:, 0], pts[:, 1] - a[:, 1]
+        l1 = a[:, 2] * dx + a[:, 3] * dy
+        l2 = a[:, 4] * dx + a[:, 5] * dy
+        return cells, np.column_stack([1.0 - l1 - l2, l1, l2])
 
     def evaluate(self, u: NDArray[np.float64], cells: NDArray[np.int32], lam: NDArray[np.float64]
                  ) -> NDArray[np.float64]:

@@ -94,6 +94,7 @@ class FEOptions:
     newton_rtol: float
     newton_max_it: int
     coupling: str
+    outside: str
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "FEOptions":
@@ -203,7 +204,7 @@ class FEStepper:
         self.solver = None
         if p.solves_b:
             self.solver = ActinSolver(p, degree=o.degree, scheme=o.b_scheme, rtol=o.newton_rtol,
-                                      max_it=o.newton_max_it)
+                                      max_it=o.newton_max_it, outside=o.outside)
         self.timer = StageTimer(STAGES)
         self.control = StepControl(o.cfl, self.h)
         self.motion = LevelSetMotion(p, o.semi_implicit)

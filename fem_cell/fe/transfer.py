@@ -68,8 +68,12 @@ class TransferInfo(NamedTuple):
         return self.mass_change - b0 * (self.area_new - self.area_old)
 
 
-def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float) -> Transferred:
-    """Move functions from ``old_mesh`` onto ``new_space``; ``b0`` at new dofs outside the old mesh.
+#: What new dofs outside the old mesh get (``method.fe.outside``).
+OUTSIDE_RULES = ("extrapolate", "b0")
+
+
+def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float, outside: str = "b0") -> Transferred:
+    """Move functions from ``old_mesh`` onto ``new_space``; new dofs outside the old mesh by the ``outside`` rule.
 
     Parameters
     ----------
@@ -80,7 +84,11 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float) ->
     new_space : dolfinx.fem.FunctionSpace
         The (Lagrange) space on the new mesh.
     b0 : float
-        The value outside the old mesh.
+        The boundary value: what ``outside = "b0"`` gives the new dofs outside the old mesh.
+    outside : {"extrapolate", "b0"}
+        ``"b0"``: the boundary value (an O(d) error at a distance d outside, where b continues with
+        its boundary slope). ``"extrapolate"``: the polynomial of the old cell at the nearest boundary
+        edge, extended to the point (O(d^2) for P1); on straight-sided meshes only, curved meshes use ``"b0"``.
 
     Returns
     -------
@@ -101,10 +109,17 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float) ->
         # curved cells: DOLFINx's interpolation between the meshes (0.9+), b0 outside the old one
         out = [fem.Function(new_space) for _ in levels]
         return Transferred(out, compat.interpolate_nonmatching(out, list(levels), b0))
+    if outside not in OUTSIDE_RULES:
+        raise ValueError(f"outside must be one of {OUTSIDE_RULES}, got {outside!r}")
+    beyond = None
+    if outside == "extrapolate" and not inside.all():
+        beyond = loc.nearest_boundary_cell(pts[~inside])
     out = []
     for u in levels:
         vals = np.full(len(pts), b0)
         vals[inside] = values(u)
+        if beyond is not None:
+            vals[~inside] = loc.evaluate(u.x.array, *beyond)
         f = fem.Function(new_space)
         f.x.array[:] = vals
         out.append(f)

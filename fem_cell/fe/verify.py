@@ -100,17 +100,21 @@ def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5
 
 
 def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, scheme: str = "bdf1",
-                       t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None) -> Errors:
-    """The exact shrinking disk on its prescribed circle, remeshed every step.
+                       t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None,
+                       outside: str = "extrapolate") -> Errors:
+    """The exact self-similar disk on its prescribed circle, remeshed every step.
 
     Starts from the exact b at ``t0`` and takes ``nsteps`` equal steps to
-    ``t1``; the errors are those at ``t1``.
+    ``t1``; the errors are those at ``t1``. The circle shrinks for
+    ``t >= 0.22`` (the default interval: every new dof lies inside the old
+    mesh) and grows before (e.g. ``t0, t1 = 0.05, 0.15``: the transfer's
+    ``outside`` rule sets b at the dofs the boundary has passed).
     """
     d = disk or ShrinkingDisk()
     p = ModelParams(b0=d.b0, gamma=d.gamma, flux_form="half")
     start = time.perf_counter()
     dt = (t1 - t0) / nsteps
-    solver = ActinSolver(p, degree=degree, scheme=scheme)
+    solver = ActinSolver(p, degree=degree, scheme=scheme, outside=outside)
     cm = mesh_polygon(circle(d.R(t0)), h, order=order)
     solver.set_mesh(cm)
     solver.b1.interpolate(d.b_xy(t0))
