@@ -12,7 +12,7 @@ form is compiled once per degree and reused on every mesh)::
 with ``b = b0`` on the boundary and ``f = params.diffusion_factor``.
 ``b1, b2`` are the previous time levels, moved from the previous mesh by
 :meth:`ActinSolver.set_mesh` with :func:`fem_cell.fe.transfer.transfer`
-(points outside the old mesh get ``b0``).
+(points outside the old mesh: ``method.fe.outside``, :mod:`fem_cell.fe.transfer`).
 
 Newton: Jacobian by ``ufl.derivative``, PETSc's own sparse LU (nested dissection), the update with homogeneous
 Dirichlet rows, converged when ``max|db| <= rtol max|b|`` (or the residual

@@ -4,7 +4,7 @@ One step from ``psi^n`` (background grid) and ``b^n`` (on the previous mesh), on
 
     contour     zero contour of psi^n (one component, no hole, off the edge)   fe.boundary.cell_contour
     mesh        resampled at mesh_size on a periodic spline -> gmsh -> DOLFINx  fe.meshing
-    transfer    b^n (and b^{n-1} for BDF2) onto the new mesh, b0 outside        fe.transfer
+    transfer    b^n (and b^{n-1} for BDF2) onto the new mesh, extended outside  fe.transfer
     newton      b^{n+1}: backward Euler (or BDF2), b = b0 on dOmega^n           fe.actin
     flux        |grad b| at the boundary dofs (residual-based, lumped)          fe.flux
     boundary    points ~h apart on the boundary spline; |grad b| interpolated   fe.boundary

@@ -2,9 +2,14 @@ r"""Transfer of b between the meshes of consecutive steps.
 
 The mesh of ``Omega^{n+1}`` is new every step; the previous time levels of b
 (``b^n``, and ``b^{n-1}`` for BDF2) live on older meshes. They are moved onto
-the new function space by evaluating them at its dof coordinates; new dofs
-outside the old mesh (where the boundary advanced) get ``b0``, the boundary
-value, which is the field's value on the old boundary. On straight-sided meshes the points are located
+the new function space by evaluating them at its dof coordinates. New dofs
+outside the old mesh (where the boundary advanced, at a distance d of at most
+``V dt``) get, by default, the polynomial of the old cell at the nearest
+boundary edge continued to the point (``outside = "extrapolate"``: an
+O(d^2) error, exact for polynomials of the element's degree); the
+alternative ``"b0"``, the boundary value, errs by O(d |grad b|), and over a
+run that leaves an O(h) error in the flux that a smaller dt does not remove
+(``tests/test_fe_actin.py``, the growing exact disk). On straight-sided meshes the points are located
 by :class:`fem_cell.fe.locate.CellLocator` (the same cells and values as DOLFINx's point evaluation,
 ``tests/test_fe_locate.py``), on curved ones by DOLFINx.
 
@@ -32,7 +37,7 @@ class Transferred(NamedTuple):
     functions : list of dolfinx.fem.Function
         One per input level, on the new space, in the input order.
     outside : int
-        New dofs outside the old mesh (given ``b0``).
+        New dofs outside the old mesh (set by the ``outside`` rule).
     """
 
     functions: list[Any]
@@ -49,7 +54,7 @@ class TransferInfo(NamedTuple):
     area_old, area_new : float
         Mesh areas.
     outside : int
-        New dofs outside the old mesh (given ``b0``).
+        New dofs outside the old mesh (set by the ``outside`` rule).
     """
 
     mass_old: float
@@ -72,7 +77,8 @@ class TransferInfo(NamedTuple):
 OUTSIDE_RULES = ("extrapolate", "b0")
 
 
-def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float, outside: str = "b0") -> Transferred:
+def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float, outside: str = "extrapolate"
+             ) -> Transferred:
     """Move functions from ``old_mesh`` onto ``new_space``; new dofs outside the old mesh by the ``outside`` rule.
 
     Parameters
@@ -106,7 +112,8 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float, ou
         def values(u):
             return loc.evaluate(u.x.array, cells[inside], lam[inside])
     else:
-        # curved cells: DOLFINx's interpolation between the meshes (0.9+), b0 outside the old one
+        # curved cells: DOLFINx's interpolation between the meshes (0.9+), b0 outside the old one (a curved
+        # cell's polynomial cannot be continued through its affine map)
         out = [fem.Function(new_space) for _ in levels]
         return Transferred(out, compat.interpolate_nonmatching(out, list(levels), b0))
     if outside not in OUTSIDE_RULES:
