@@ -196,17 +196,21 @@ def test_transfer_same_mesh_is_exact(disk_mesh):
     assert abs(ti.mass_change) < 1e-10 * ti.mass_old
 
 
-def test_transfer_grown_domain_gets_b0(disk_mesh):
+@pytest.mark.parametrize("outside", ["b0", "extrapolate"])
+def test_transfer_grown_domain_sets_the_outside_rule(disk_mesh, outside):
+    """The solver passes its outside rule to the transfer: b0 at the dofs the boundary passed, or the old
+    boundary cells' linear polynomials continued there (exact for this linear-in-x b, up to round-off)."""
     p = ModelParams()
-    s = ActinSolver(p, 1)
+    s = ActinSolver(p, 1, outside=outside)
     s.set_mesh(disk_mesh)
-    s.b1.interpolate(lambda x: p.b0 - (0.25 - x[0] ** 2 - x[1] ** 2))
+    s.b1.interpolate(lambda x: p.b0 - 0.3 * x[0] + 0.1)
     ti = s.set_mesh(mesh_polygon(circle(0.6), 0.1))
     x = s.V.tabulate_dof_coordinates()
     out = np.hypot(x[:, 0], x[:, 1]) > 0.5 + 1e-9
     assert ti.outside >= out.sum() > 0
-    assert np.allclose(s.b1.x.array[out], p.b0)
-    # mass change = b0 * swept area + the small interior change
+    want = p.b0 if outside == "b0" else p.b0 - 0.3 * x[out, 0] + 0.1
+    assert np.allclose(s.b1.x.array[out], want, rtol=0, atol=1e-11)
+    # mass change = about b0 * swept area (b is within 0.1 + 0.3 * 0.6 of b0 in the ring) + the interior change
     assert ti.area_new - ti.area_old == pytest.approx(math.pi * (0.36 - 0.25), rel=0.02)
     assert abs(ti.excess(p.b0)) < 0.02 * p.b0 * (ti.area_new - ti.area_old)
 
