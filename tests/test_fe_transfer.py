@@ -27,7 +27,7 @@ def test_transfer_reproduces_polynomials_and_puts_b0_outside(degree):
     f1.interpolate(u)
     f2.interpolate(lambda x: 3.0 + 0.0 * x[0])
     V = compat.function_space(new.mesh, "Lagrange", degree)
-    res = transfer([f1, f2], old.mesh, V, b0=7.0)
+    res = transfer([f1, f2], old.mesh, V, b0=7.0, outside="b0")
     x = V.tabulate_dof_coordinates()[:, :2]
     cells = compat.locate_cells(old.mesh, compat.bb_tree(old.mesh), x)
     inside = cells >= 0
