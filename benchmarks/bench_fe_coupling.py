@@ -19,6 +19,8 @@ The sizes are small because the machine they were measured on was shared by many
 Run::
 
     .venv/bin/python benchmarks/bench_fe_coupling.py --settled   # about 2 min CPU
+    .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --matched-reinit
+    .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --outside b0
     .venv/bin/python benchmarks/bench_fe_coupling.py --circle    # about 2 min CPU
 """
 
@@ -67,15 +69,21 @@ def _window_means(csv_path: Path, t0: float = 0.9) -> dict[str, float]:
     return out
 
 
-def settled(dts=(0.006, 0.003, 0.0015), couplings=("first", "second"), h: float = 1 / 20, mesh: float = 0.075) -> str:
+def settled(dts=(0.006, 0.003, 0.0015), couplings=("first", "second"), h: float = 1 / 20, mesh: float = 0.075,
+            matched_reinit: bool = False, outside: str | None = None) -> str:
+    """The settled-state ladder; ``matched_reinit`` reinitialises at the same times at every dt (every
+    ``10 dt_0 / dt`` steps), ``outside`` sets ``method.fe.outside``."""
     base = SETTLED[:4] + [f"grid.h={h!r}", f"method.fe.mesh_size={mesh!r}"]
+    if outside is not None:
+        base.append(f'method.fe.outside="{outside}"')
     lines = ["| coupling | dt | steps | CPU s | area | perimeter | vx | d area | d perimeter | d vx |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     rates = []
     for c in couplings:
         prev, diffs = None, []
         for dt in dts:
-            out, cpu, s = _run(base + [f"time.dt={dt}", f"method.fe.coupling=\"{c}\""])
+            reinit = [f"method.fe.reinit_every={round(10 * dts[0] / dt)}"] if matched_reinit else []
+            out, cpu, s = _run(base + reinit + [f"time.dt={dt}", f"method.fe.coupling=\"{c}\""])
             m = _window_means(out / "diagnostics.csv")
             d = ["", "", ""] if prev is None else [f"{m[k] - prev[k]:+.3e}" for k in ("area", "perimeter", "vx")]
             if prev is not None:
@@ -118,12 +126,16 @@ def circle(cfls=(0.5, 0.25), ref_cfl=0.125) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settled", action="store_true")
+    ap.add_argument("--matched-reinit", action="store_true", help="settled: reinitialise at the same times at every dt")
+    ap.add_argument("--outside", choices=("extrapolate", "b0"), help="settled: method.fe.outside")
+    ap.add_argument("--couplings", nargs="+", default=["first", "second"], choices=("first", "second"))
     ap.add_argument("--circle", action="store_true")
     ap.add_argument("--h", type=float, default=1 / 20, help="grid spacing of the settled runs")
     ap.add_argument("--mesh", type=float, default=0.075, help="mesh size of the settled runs")
     args = ap.parse_args()
     if args.settled:
-        print(settled(h=args.h, mesh=args.mesh))
+        print(settled(h=args.h, mesh=args.mesh, matched_reinit=args.matched_reinit, outside=args.outside,
+                      couplings=tuple(args.couplings)))
     if args.circle:
         print(circle())
 
