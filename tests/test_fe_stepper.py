@@ -90,16 +90,18 @@ def short_run():
 
 
 def test_full_pipeline_balances(short_run):
-    """The run-time balances of the short run (h = 1/30, mesh 0.05, T = 0.03), bounded by the fitted model of
-    their table over h (``python -m fem_cell.fe.verify --balances``, first ladder; mesh = 1.5 h):
+    """The run-time balances of the short run (the default options, h = 1/30, mesh 0.05, T = 0.03), bounded by
+    the fitted model of their table over h (``python -m fem_cell.fe.verify --balances``, first ladder;
+    mesh = 1.5 h):
 
     h       max |area_balance|   max |transfer_excess| / M   flux_integral   cells ratio
-    1/15    5.743e-02            2.253e-05                   0.727976        1.178
-    1/20    5.414e-02            1.434e-05                   0.745714        1.119
-    1/30    8.428e-02            6.839e-06                   0.740059        1.059
-    1/45    2.359e-02            3.150e-06                   0.730324        1.045
-    rate    0.63                 1.80
-    (area: first-order stages and contour noise; transfer: interpolation onto the new mesh, O(h^2))
+    1/15    5.671e-02            3.202e-05                   0.720597        1.173
+    1/20    3.807e-02            1.892e-05                   0.716531        1.124
+    1/30    9.014e-02            8.749e-06                   0.724592        1.056
+    1/45    8.807e-03            3.943e-06                   0.726300        1.049
+    rate    1.31                 1.91
+    (area: contour areas differenced over one step, not monotone; transfer: interpolation onto the new mesh,
+    O(h^2))
     """
     st, rows = short_run
     last = rows[-1]
@@ -111,14 +113,14 @@ def test_full_pipeline_balances(short_run):
     assert 0.5 <= ratio <= 2.0, (last["cells"], ratio)
     # Backward Euler on a fixed mesh keeps the mass identity exactly (consistent flux), so the
     # residual of dM/dt is the transfer's excess mass over the step: mass_balance * dt = transfer_excess.
-    excess = table_bound(HS_BALANCE, (2.253e-05, 1.434e-05, 6.839e-06, 3.150e-06), 1 / 30)
+    excess = table_bound(HS_BALANCE, (3.202e-05, 1.892e-05, 8.749e-06, 3.943e-06), 1 / 30)
     for r in rows[2:]:
         assert abs(r["mass_balance"] * r["dt"] - r["transfer_excess"]) < 1e-8 * r["mass"], r
         assert abs(r["transfer_excess"]) < excess * r["mass"], (r, excess)
     # dA/dt = A P - 2 pi C2 - integral |grad b| ds (about -2): its residual checks the flux that moves the
-    # boundary (the flux integral ~0.74 to the bound ~0.13), the mass identity above the flux of the b solve
+    # boundary (the flux integral ~0.72 to the bound), the mass identity above the flux of the b solve
     dA = [r["area_balance"] for r in rows[2:]]
-    bound = table_bound(HS_BALANCE, (5.743e-02, 5.414e-02, 8.428e-02, 2.359e-02), 1 / 30)
+    bound = table_bound(HS_BALANCE, (5.671e-02, 3.807e-02, 9.014e-02, 8.807e-03), 1 / 30)
     assert max(abs(x) for x in dA) < bound, (dA, bound)
     # b < b0 inside (b is consumed at rate gamma), so d b/d n > 0 on the boundary
     assert last["flux_integral"] > 0

@@ -295,18 +295,20 @@ class BalanceRun(NamedTuple):
     seconds: float
 
 
-def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str = "first") -> BalanceRun:
+def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None = None, skip: int = 2) -> BalanceRun:
     """The circle (R = 0.5, the paper's model with b) through the FE stepper to ``T``; its balances.
 
-    The first two diagnostics rows are skipped for the first coupling (the first step starts from b = b0, whose
-    flux is not yet the mesh's consistent one) and the first row for the second (as the tests do).
+    ``coupling`` ``None``: the scene's default (``method.fe.coupling``), as are all other options but the mesh
+    size. The first ``skip`` diagnostics rows are left out (the first has no balances; after the first step b
+    has not yet relaxed from b = b0), as the tests that use these tables do.
     """
     from ..scene import scene_from_dict
     from .stepper import FEStepper
 
     sc = scene_from_dict({
         "shape": {"kind": "circle", "radius": 0.5}, "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h},
-        "time": {"T": T}, "method": {"name": "fe", "fe": {"mesh_size": mesh_size, "coupling": coupling}},
+        "time": {"T": T}, "method": {"name": "fe", "fe": {"mesh_size": mesh_size,
+                                                           **({"coupling": coupling} if coupling else {})}},
         "output": {"fields": False, "plots": False}})
     start = time.perf_counter()
     st = FEStepper(sc)
@@ -315,7 +317,6 @@ def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str = "fir
     while st.t < T - 1e-12:
         st.advance(min(dt, T - st.t))
         rows.append(st.diagnostics())
-    skip = 2 if coupling == "first" else 1
     last = rows[-1]
     excess = [abs(r["transfer_excess"]) / r["mass"] for r in rows[skip:] if r["transfer_excess"] is not None]
     return BalanceRun(h, mesh_size, st.steps, max(abs(r["area_balance"]) for r in rows[skip:]),
@@ -323,18 +324,22 @@ def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str = "fir
                       last["cells"] * math.sqrt(3) / 4 * mesh_size**2 / st.solver.area, time.perf_counter() - start)
 
 
-#: The balance ladders: (coupling, T, mesh_size / h, the grid spacings). The first is the FE stepper test's
-#: short run (h = 1/30, mesh 0.05, T = 0.03), the second the coupling test's (h = 1/20, mesh 0.05, T = 0.02).
-BALANCE_LADDERS = (("first", 0.03, 1.5, (1 / 15, 1 / 20, 1 / 30, 1 / 45)),
-                   ("second", 0.02, 1.0, (1 / 10, 1 / 14, 1 / 20, 1 / 28)))
+#: The balance ladders: (coupling, rows skipped, T, mesh_size / h, the grid spacings). The first is the FE
+#: stepper test's short run (the default options, h = 1/30, mesh 0.05, T = 0.03), the second the coupling test's
+#: (second order, h = 1/20, mesh 0.05, T = 0.02).
+BALANCE_LADDERS = ((None, 2, 0.03, 1.5, (1 / 15, 1 / 20, 1 / 30, 1 / 45)),
+                   ("second", 1, 0.02, 1.0, (1 / 10, 1 / 14, 1 / 20, 1 / 28)))
 
 
 def balance_tables() -> str:
     """Markdown tables of :func:`pipeline_balances` over :data:`BALANCE_LADDERS` (``--balances``)."""
+    from ..scene import SCHEMA
+
     lines = []
-    for coupling, T, ratio, hs in BALANCE_LADDERS:
-        runs = [pipeline_balances(h, ratio * h, T, coupling) for h in hs]
-        lines += ["", f"**Circle with b, coupling {coupling}, T = {T:g}, mesh_size = {ratio:g} h**", "",
+    for coupling, skip, T, ratio, hs in BALANCE_LADDERS:
+        runs = [pipeline_balances(h, ratio * h, T, coupling, skip) for h in hs]
+        name = coupling or f"{SCHEMA['method.fe']['coupling'].default} (the default)"
+        lines += ["", f"**Circle with b, coupling {name}, T = {T:g}, mesh_size = {ratio:g} h**", "",
                   "| h | mesh | steps | max abs area_balance | max transfer_excess / M | flux_integral | "
                   "cells ratio | s |", "|---|---|---|---|---|---|---|---|"]
         for r in runs:
