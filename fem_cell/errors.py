@@ -21,6 +21,16 @@ class DependencyError(FemCellError):
     exit_code = 2
 
 
+class GeoFileError(FemCellError):
+    """A gmsh ``.geo`` file cannot be used. Exit code 2.
+
+    It is missing, gmsh rejects it, it is not one plane surface bounded by one
+    closed curve loop, or it was given a parameter it does not declare.
+    """
+
+    exit_code = 2
+
+
 class SolverFailure(FemCellError):
     """A run stopped: blow-up, Newton failure, topology change, cell left the grid.
 

@@ -7,8 +7,8 @@ is the paper's circle. :data:`SCHEMA` is the single list of keys, types,
 bounds and defaults; ``fem-cell check`` prints the resolved scene.
 
 Every problem with a scene raises :class:`~fem_cell.errors.SceneError` with
-one line naming the file, the key (or the polygon file and line) and what is
-allowed; the CLI prints it and exits with code 2.
+one line naming the file, the key (or the polygon file and line, or what gmsh
+says of a ``.geo`` file) and what is allowed; the CLI prints it and exits with code 2.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
-from .errors import SceneError
+from .errors import GeoFileError, SceneError
 from .methods import METHODS
 from .shapes import SHAPE_KINDS, PolygonFileError, read_polygon_file, shape_polygon
 
@@ -44,7 +44,7 @@ PAPER_T = 50000 * PAPER_H**2 / (5 * PAPER_B0)
 class Key:
     """One scene key: its type, default, and the constraint on its value."""
 
-    kind: str  # "float", "int", "bool", "str", "floats", "strs", "path"
+    kind: str  # "float", "int", "bool", "str", "floats", "strs", "path", "numbers" (a table name -> number)
     default: Any
     doc: str
     choices: tuple | None = None
@@ -100,9 +100,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "radius": Key("float", 0.5, "circle radius", **POSITIVE),
         "a": Key("float", 0.4, "ellipse semi-axis along x", **POSITIVE),
         "b": Key("float", 0.7, "ellipse semi-axis along y", **POSITIVE),
-        "file": Key("path", None, "polygon file, 'x, y' per line (closed implicitly if the last point is not the first)", optional=True),
-        "n_points": Key("int", 2000, "points sampled on a parametric shape", check=lambda n: n >= 16,
-                        allowed="an integer >= 16"),
+        "file": Key("path", None, "polygon file, 'x, y' per line (closed implicitly if the last point is not the "
+                    "first); or a gmsh .geo file (e.g. meshes/petal.geo): the boundary of its surface, n_points vertices",
+                    optional=True),
+        "params": Key("numbers", None, "parameters of a .geo shape.file (its DefineConstant names), e.g. "
+                      "{ N = 512 }; default: the file's own values", optional=True),
+        "n_points": Key("int", 2000, "points sampled on a parametric shape or a .geo shape.file's boundary",
+                        check=lambda n: n >= 16, allowed="an integer >= 16"),
     },
     "grid": {
         "extent": Key("floats", [-1.5, 4.5, -1.5, 1.5], "background grid [xmin, xmax, ymin, ymax]", length=4),
@@ -250,6 +254,13 @@ def _coerce(source: str, dotted: str, key: Key, value: Any) -> Any:
             fail(f"expected a list of {key.length} numbers, got {len(value)}")
         value = [float(v) for v in value]
         if not all(math.isfinite(v) for v in value):
+            fail("numbers must be finite")
+    elif key.kind == "numbers":
+        if not isinstance(value, dict) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                               for v in value.values()):
+            fail("expected a table of numbers, e.g. { R = 0.5 }")
+        value = {str(k): float(v) for k, v in value.items()}
+        if not all(math.isfinite(v) for v in value.values()):
             fail("numbers must be finite")
     elif key.kind == "strs":
         if not isinstance(value, list) or any(not isinstance(v, str) for v in value):
@@ -424,16 +435,28 @@ def scene_from_dict(raw: dict, source: str = "<dict>", base_dir: Path | None = N
         path = Path(shape["file"])
         if not path.is_absolute():
             path = (base_dir or Path.cwd()) / path
-        try:
-            poly = read_polygon_file(path)
-        except PolygonFileError as exc:
-            raise SceneError(f"{source}: shape.file: {exc}") from None
+        if path.suffix.lower() == ".geo":
+            from .gmsh_geo import geo_boundary
+
+            try:
+                poly = geo_boundary(path, n=shape["n_points"], **(shape["params"] or {}))
+            except GeoFileError as exc:
+                raise SceneError(f"{source}: shape.file: {exc}") from None
+        else:
+            if shape["params"] is not None:
+                raise SceneError(f"{source}: shape.params: only for a gmsh .geo shape.file (got {path.name})")
+            try:
+                poly = read_polygon_file(path)
+            except PolygonFileError as exc:
+                raise SceneError(f"{source}: shape.file: {exc}") from None
         if shape["center"] is not None:
             from .shapes import polygon_centroid
 
             poly = poly + (np.asarray(shape["center"]) - polygon_centroid(poly))
         shape["file"] = str(path)
     else:
+        if shape["params"] is not None:
+            raise SceneError(f"{source}: shape.params: only for shape.kind = 'polygon' with a .geo shape.file")
         if shape["center"] is None:
             shape["center"] = list(DEFAULT_CENTER[kind])
         poly = shape_polygon(kind, tuple(shape["center"]), n=shape["n_points"],
@@ -589,6 +612,8 @@ def _toml_value(v: Any) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(type(v))
 
 

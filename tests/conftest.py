@@ -20,6 +20,8 @@ from fem_cell.errors import DependencyError
 
 REPO = Path(__file__).resolve().parent.parent
 SCENES = REPO / "demos" / "scenes"
+#: The checkout's gmsh geometries (the 0.11 leg runs these tests from the checkout against an installed package).
+MESHES = REPO / "meshes"
 
 #: Optional dependency -> why the tests skip without it and how to get it.
 OPTIONAL = {
@@ -100,6 +102,12 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture
 def scenes_dir() -> Path:
     return SCENES
+
+
+@pytest.fixture(scope="session")
+def meshes_dir() -> Path:
+    """The repository's ``meshes/`` folder of ``.geo`` files."""
+    return MESHES
 
 
 @pytest.fixture

@@ -85,11 +85,11 @@ def ordered_boundary_points(cell_mesh: CellMesh, degree: int) -> tuple[NDArray, 
     m = len(cell_mesh.boundary)
     if degree == 1:
         pts = cell_mesh.boundary
-        s = np.arange(m) * (rb.length / m)
+        s = np.arange(m) * (rb.length / m) if rb.arclength is None else rb.arclength[0::2]
     elif degree == 2:
         pts = np.empty((2 * m, 2))
         pts[0::2], pts[1::2] = cell_mesh.boundary, cell_mesh.boundary_mid
-        s = np.arange(2 * m) * (rb.length / (2 * m))
+        s = np.arange(2 * m) * (rb.length / (2 * m)) if rb.arclength is None else rb.arclength
     else:
         raise ValueError(f"degree must be 1 or 2, got {degree}")
     t = rb.spline(s, 1)

@@ -27,8 +27,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
-import signal
-import threading
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -36,10 +35,13 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
 from . import dolfinx_compat as compat
+from ..errors import GeoFileError
+from ..gmsh_geo import _gmsh_options, gmsh_initialize, open_geo  # noqa: F401  (_gmsh_options: benchmarks)
+from ..gmsh_geo import gmsh_set as _gmsh_set
 from ..shapes import polygon_area
 
-__all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "gmsh_initialize", "gmsh_triangulate",
-           "BOUNDARY_FORMS"]
+__all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "mesh_geo", "gmsh_initialize",
+           "gmsh_triangulate", "BOUNDARY_FORMS"]
 
 log = logging.getLogger(__name__)
 
@@ -60,12 +62,17 @@ class ResampledBoundary(NamedTuple):
         Arc length of the spline.
     spline : scipy.interpolate.CubicSpline
         The periodic spline ``s -> (x, y)``, ``s`` in ``[0, length]`` (arc length).
+    arclength : (2M,) ndarray or None
+        Arc-length positions of the points and midpoints, interleaved
+        (``points[i]`` at ``arclength[2 i]``); ``None``: uniform, ``i length / (2 M)``
+        (every resampled boundary; a mesh of a ``.geo`` file has gmsh's spacing).
     """
 
     points: NDArray[np.float64]
     midpoints: NDArray[np.float64]
     length: float
     spline: CubicSpline
+    arclength: NDArray[np.float64] | None = None
 
 
 class CellMesh(NamedTuple):
@@ -182,46 +189,8 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12, thin
     return ResampledBoundary(samples[0::2].copy(), samples[1::2].copy(), length, spline)
 
 
-_gmsh_ready = False
-#: The gmsh options in force (set once per process, and again only when a call asks for other values).
-_gmsh_options: dict[str, float] = {}
-
 #: How the boundary is handed to gmsh (see :func:`mesh_polygon`).
 BOUNDARY_FORMS = ("discrete", "geo")
-
-
-def gmsh_initialize() -> Any:
-    """Initialise gmsh once per process (terminal output off) and return the module."""
-    global _gmsh_ready
-    import gmsh
-
-    if not gmsh.isInitialized():
-        # gmsh's C++ initialisation puts its own handlers on SIGTERM and SIGINT; the time loop's (finish the step,
-        # write a checkpoint) must stay in place, so the Python-level handlers are re-installed after it
-        handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
-        try:
-            gmsh.initialize(readConfigFiles=False, interruptible=False)
-        except TypeError:  # older gmsh without `interruptible`
-            gmsh.initialize(readConfigFiles=False)
-        for sig, handler in handlers.items():
-            if handler is not None and threading.current_thread() is threading.main_thread():
-                signal.signal(sig, handler)
-        _gmsh_ready = False
-    if not _gmsh_ready:
-        _gmsh_options.clear()
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.Verbosity", 1)
-        _gmsh_ready = True
-    return gmsh
-
-
-def _gmsh_set(gmsh: Any, **options: float) -> None:
-    """Set gmsh options (``Mesh_Algorithm`` for ``Mesh.Algorithm``) that differ from those in force."""
-    for key, value in options.items():
-        name = key.replace("_", ".", 1)
-        if _gmsh_options.get(name) != value:
-            gmsh.option.setNumber(name, value)
-            _gmsh_options[name] = value
 
 
 def gmsh_triangulate(
@@ -370,4 +339,131 @@ def mesh_polygon(
     if len(facets) != m:
         raise RuntimeError(f"gmsh mesh has {len(facets)} boundary facets, expected {m}")
     log.debug("meshed %d boundary points -> %d triangles", m, len(cells))
+    return CellMesh(msh, facets, pts, mid, order, float(size), rb)
+
+
+def _curve_spline(nodes: NDArray[np.float64]) -> tuple[CubicSpline, NDArray[np.float64]]:
+    """Periodic cubic spline by arc length through points on a closed curve, and the points' arc positions.
+
+    Returns ``(spline, s)`` with ``s`` of length ``len(nodes) + 1`` (``s[-1]`` the length).
+    """
+    closed = np.vstack([nodes, nodes[:1]])
+    u = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+    sp_u = CubicSpline(u, closed, bc_type="periodic")
+    # arc length s(u): trapezoid rule on 8 sub-intervals per chord, as in resample_polygon
+    uf = np.linspace(0.0, u[-1], 8 * len(nodes) + 1)
+    speed = np.linalg.norm(sp_u(uf, 1), axis=1)
+    sf = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uf))])
+    s = np.interp(u, uf, sf)
+    return CubicSpline(s, closed, bc_type="periodic"), s
+
+
+def _boundary_cycle(edges: NDArray[np.int64], path: Path) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Order boundary edges ``(a, b)`` into one cycle: ``(vertices, edge)``, edge ``edge[i]`` joining vertex i to i + 1."""
+    incident: dict[int, list[int]] = {}
+    for e, (a, b) in enumerate(edges.tolist()):
+        incident.setdefault(a, []).append(e)
+        incident.setdefault(b, []).append(e)
+    if any(len(v) != 2 for v in incident.values()):
+        raise GeoFileError(f"{path}: the meshed boundary is not one closed curve (a vertex on "
+                           f"{max(len(v) for v in incident.values())} boundary edges)")
+    m = len(edges)
+    verts, order = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+    v, e = int(edges[0, 0]), 0
+    for i in range(m):
+        verts[i], order[i] = v, e
+        a, b = edges[e]
+        v = int(b if a == v else a)
+        e = incident[v][0] if incident[v][0] != e else incident[v][1]
+        if v == verts[0] and i < m - 1:
+            raise GeoFileError(f"{path}: the meshed boundary is more than one closed curve (a hole?)")
+    return verts, order
+
+
+def mesh_geo(path: str | Path, size: float, order: int = 1, algorithm: int = 6, smoothing: int = 1,
+             **params: float) -> CellMesh:
+    """Triangle mesh of the surface of a gmsh ``.geo`` file (e.g. ``meshes/disk.geo``).
+
+    gmsh meshes the file's own curves (the exact arcs of a ``Circle`` or
+    ``Ellipse``), so the boundary nodes lie on them, and with ``order=2``
+    so do the mid-edge nodes (gmsh places them on the curve). The DOLFINx
+    mesh is built as :func:`mesh_polygon` builds it.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The ``.geo`` file: one plane surface bounded by one closed curve loop.
+    size : float
+        Target triangle size (gmsh's ``Mesh.MeshSizeMax``; also the file's ``lc`` parameter, if it has one
+        and ``lc`` is not given).
+    order : int
+        1: straight triangles; 2: six-node triangles, curved along the boundary.
+    algorithm, smoothing : int
+        gmsh ``Mesh.Algorithm`` and ``Mesh.Smoothing``, as for :func:`mesh_polygon`.
+    **params : float
+        Values of the file's parameters (:func:`fem_cell.gmsh_geo.geo_parameters`), e.g. ``R=0.3``.
+
+    Returns
+    -------
+    CellMesh
+        Its ``resampled`` is a periodic spline through the boundary nodes, with their arc-length
+        positions (gmsh's spacing, even along each curve).
+
+    Raises
+    ------
+    GeoFileError
+        The file is missing, gmsh rejects or cannot mesh it, it is not one surface bounded by one closed
+        curve loop, or a parameter is unknown.
+    """
+    if order not in (1, 2):
+        raise ValueError(f"order must be 1 or 2, got {order}")
+    if not (size > 0 and math.isfinite(size)):
+        raise ValueError(f"size must be a positive number, got {size}")
+    from ..gmsh_geo import geo_parameters
+
+    if "lc" in geo_parameters(path):
+        params.setdefault("lc", float(size))
+    with open_geo(path, **params) as g:
+        gmsh = g.gmsh
+        _gmsh_set(gmsh, Mesh_Algorithm=int(algorithm), Mesh_Smoothing=int(smoothing),
+                  Mesh_MeshSizeExtendFromBoundary=1, Mesh_MeshSizeMax=float(size))
+        try:
+            gmsh.model.mesh.generate(2)
+            if order == 2:
+                gmsh.model.mesh.setOrder(2)
+        except Exception as exc:  # gmsh raises a bare Exception with its message
+            raise GeoFileError(f"{g.path}: gmsh cannot mesh it: {exc}") from None
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        _, enodes = gmsh.model.mesh.getElementsByType(9 if order == 2 else 2, g.surface)
+        lnodes = np.concatenate([gmsh.model.mesh.getElementsByType(8 if order == 2 else 1, abs(c))[1]
+                                 for c in g.curves])
+        where = g.path
+    index = np.empty(int(tags.max()) + 1, dtype=np.int64)
+    index[tags.astype(np.int64)] = np.arange(len(tags))
+    x = coords.reshape(-1, 3)[:, :2].copy()
+    cells = index[enodes.astype(np.int64)].reshape(-1, 6 if order == 2 else 3)
+    lines = index[lnodes.astype(np.int64)].reshape(-1, 3 if order == 2 else 2)
+    verts, edge = _boundary_cycle(lines[:, :2], where)
+    if polygon_area(x[verts]) < 0:
+        verts, edge = verts[::-1].copy(), np.roll(edge[::-1], -1)
+    pts = x[verts]
+    m = len(pts)
+    if order == 2:
+        mid = x[lines[edge, 2]]
+        nodes = np.empty((2 * m, 2))
+        nodes[0::2], nodes[1::2] = pts, mid
+        spline, s = _curve_spline(nodes)
+        arclength = s[:-1]
+    else:
+        mid = 0.5 * (pts + np.roll(pts, -1, axis=0))
+        spline, s = _curve_spline(pts)
+        arclength = np.empty(2 * m)
+        arclength[0::2], arclength[1::2] = s[:-1], 0.5 * (s[:-1] + s[1:])
+    rb = ResampledBoundary(pts, mid if order == 2 else spline(arclength[1::2]), float(s[-1]), spline, arclength)
+    cells = cells[:, compat.gmsh_triangle_perm(cells.shape[1])]
+    msh = compat.mesh_from_arrays(cells, x, degree=order)
+    facets = compat.exterior_facets(msh)
+    if len(facets) != m:
+        raise RuntimeError(f"gmsh mesh of {where} has {len(facets)} boundary facets, expected {m}")
+    log.debug("meshed %s: %d boundary edges -> %d triangles", where, m, len(cells))
     return CellMesh(msh, facets, pts, mid, order, float(size), rb)

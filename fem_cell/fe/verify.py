@@ -5,6 +5,10 @@ Run ``python -m fem_cell.fe.verify`` to print the tables of ``docs/fe_solver.md`
 * :func:`steady_disk_errors`: the disk at rest against :func:`~fem_cell.fe.exact.radial_steady`;
 * :func:`moving_disk_errors`: :class:`~fem_cell.fe.exact.ShrinkingDisk` on its
   prescribed circle ``R(t)``, remeshed every step, b transferred each time.
+
+  Both mesh ``meshes/disk.geo`` (:func:`~fem_cell.fe.meshing.mesh_geo`): gmsh
+  meshes the exact circle, so the boundary nodes (and, on order-2 meshes, the
+  mid-edge nodes) lie on it.
 * :func:`flux_free_circle_errors`: the whole FE stepper with ``terms`` without
   ``"flux"`` against the ODE ``R' = A - C2/R``, ``xc' = B``;
 * :func:`flux_free_circle_dt`: the same at fixed h and a ladder of fixed steps (the order in time
@@ -18,6 +22,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -27,10 +32,11 @@ from dolfinx import fem
 from . import dolfinx_compat as compat
 from .actin import ActinSolver
 from ..model import ModelParams
-from .meshing import mesh_polygon
-from .exact import ShrinkingDisk, circle, radial_steady
+from .meshing import mesh_geo
+from .exact import ShrinkingDisk, radial_steady
+from ..gmsh_geo import meshes_dir
 
-__all__ = ["Errors", "l2_error", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
+__all__ = ["Errors", "l2_error", "disk_geo", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
            "DtRun", "flux_free_circle_dt", "observed_rate", "table", "BalanceRun", "pipeline_balances"]
 
 
@@ -79,13 +85,22 @@ def _flux_errors(fl, g_exact: float, integral_exact: float) -> tuple[float, floa
     return float(np.abs(rel).max()), rms, abs(fl.integral / integral_exact - 1.0)
 
 
+def disk_geo() -> Path:
+    """``meshes/disk.geo``: the disk of radius ``R`` centred at ``(xc, yc)``, target size ``lc``."""
+    return meshes_dir() / "disk.geo"
+
+
 def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5,
-                       params: ModelParams | None = None) -> Errors:
-    """The disk at rest: FE (degree, geometry order) vs the 1D radial solution."""
+                       params: ModelParams | None = None, geo: str | Path | None = None) -> Errors:
+    """The disk at rest: FE (degree, geometry order) vs the 1D radial solution.
+
+    ``geo`` is the disk's ``.geo`` file (default :func:`disk_geo`).
+    """
     p = params or ModelParams()
     t0 = time.perf_counter()
     ref = radial_steady(R, p.b0, p.gamma, p.diffusion_factor)
-    cm = mesh_polygon(circle(R), h, order=order)
+    geo = geo or disk_geo()
+    cm = mesh_geo(geo, h, order=order, R=R)
     solver = ActinSolver(p, degree=degree)
     solver.set_mesh(cm)
     info = solver.solve_steady()
@@ -101,27 +116,30 @@ def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5
 
 def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, scheme: str = "bdf1",
                        t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None,
-                       outside: str = "extrapolate") -> Errors:
+                       outside: str = "extrapolate", geo: str | Path | None = None) -> Errors:
     """The exact self-similar disk on its prescribed circle, remeshed every step.
 
     Starts from the exact b at ``t0`` and takes ``nsteps`` equal steps to
     ``t1``; the errors are those at ``t1``. The circle shrinks for
     ``t >= 0.22`` (the default interval: every new dof lies inside the old
     mesh) and grows before (e.g. ``t0, t1 = 0.05, 0.15``: the transfer's
-    ``outside`` rule sets b at the dofs the boundary has passed).
+    ``outside`` rule sets b at the dofs the boundary has passed). ``geo`` is
+    the disk's ``.geo`` file (default :func:`disk_geo`), meshed at radius
+    ``R(t)`` every step.
     """
     d = disk or ShrinkingDisk()
     p = ModelParams(b0=d.b0, gamma=d.gamma, flux_form="half")
     start = time.perf_counter()
     dt = (t1 - t0) / nsteps
     solver = ActinSolver(p, degree=degree, scheme=scheme, outside=outside)
-    cm = mesh_polygon(circle(d.R(t0)), h, order=order)
+    geo = geo or disk_geo()
+    cm = mesh_geo(geo, h, order=order, R=d.R(t0))
     solver.set_mesh(cm)
     solver.b1.interpolate(d.b_xy(t0))
     t = t0
     for n in range(nsteps):
         t = t0 + (n + 1) * dt
-        cm = mesh_polygon(circle(d.R(t)), h, order=order)
+        cm = mesh_geo(geo, h, order=order, R=d.R(t))
         solver.set_mesh(cm)
         info = solver.step(dt)
         if not info.converged:
@@ -360,6 +378,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--cfl", action="store_true", help="only the flux-free circle at cfl 0.5, 0.75, 1 (both couplings)")
     ap.add_argument("--balances", action="store_true",
                     help="only the run-time balances of the pipeline with b against h (the FE stepper tests' bounds)")
+    ap.add_argument("--disks", action="store_true", help="only the disk tables (at rest, and shrinking)")
     args = ap.parse_args(argv)
     if args.balances:
         print(balance_tables())
@@ -376,16 +395,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.time:
         print(time_tables())
         return
-    print("**Flux-free circle through the FE stepper, T = 0.2, cfl = 0.5, vs the ODE**\n")
-    print("| h | steps | err R | rate | err xc | rate | s |\n|---|---|---|---|---|---|---|")
-    prev = None
-    for h in FLUX_FREE_HS[:-1] if args.quick else FLUX_FREE_HS:
-        eR, ex, n, sec = flux_free_circle_errors(h)
-        rR = f"{math.log(prev[1] / eR) / math.log(prev[0] / h):.2f}" if prev else ""
-        rx = f"{math.log(prev[2] / ex) / math.log(prev[0] / h):.2f}" if prev else ""
-        print(f"| 1/{round(1 / h)} | {n} | {eR:.3e} | {rR} | {ex:.3e} | {rx} | {sec:.1f} |")
-        prev = (h, eR, ex)
-    print()
+    if not args.disks:
+        flux_free_table(args.quick)
     if args.circle_only:
         return
     for label, deg, order in STEADY_CASES:
@@ -397,6 +408,20 @@ def main(argv: list[str] | None = None) -> None:
         rows = [moving_disk_errors(h, n0 * 2**i, deg, order, scheme) for i, h in enumerate(hs)]
         print(table(rows, f"Shrinking disk t = 0.3 -> 0.5, {label}"))
         print()
+
+
+def flux_free_table(quick: bool = False) -> None:
+    """Print the flux-free circle's table (drop the finest level with ``quick``)."""
+    print("**Flux-free circle through the FE stepper, T = 0.2, cfl = 0.5, vs the ODE**\n")
+    print("| h | steps | err R | rate | err xc | rate | s |\n|---|---|---|---|---|---|---|")
+    prev = None
+    for h in FLUX_FREE_HS[:-1] if quick else FLUX_FREE_HS:
+        eR, ex, n, sec = flux_free_circle_errors(h)
+        rR = f"{math.log(prev[1] / eR) / math.log(prev[0] / h):.2f}" if prev else ""
+        rx = f"{math.log(prev[2] / ex) / math.log(prev[0] / h):.2f}" if prev else ""
+        print(f"| 1/{round(1 / h)} | {n} | {eR:.3e} | {rR} | {ex:.3e} | {rx} | {sec:.1f} |")
+        prev = (h, eR, ex)
+    print()
 
 
 if __name__ == "__main__":
