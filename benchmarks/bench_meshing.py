@@ -7,8 +7,9 @@ Columns: the median (and the fastest round's) CPU milliseconds per mesh (CPU tim
 process: the machine is shared, and wall time there mostly measures the other jobs) of the gmsh part
 (:func:`fem_cell.fe.meshing.gmsh_triangulate`: model, generate, arrays), the smallest angle over all
 meshes, the mean over meshes of the smallest angle, and the mean number of triangles. A second table
-times (CPU) DOLFINx's ``create_mesh`` from the same arrays with 0.5.2's default partitioner and with the
-serial one :func:`fem_cell.fe.dolfinx_compat.mesh_from_arrays` uses.
+times (CPU) the DOLFINx mesh from the same arrays (:func:`fem_cell.fe.dolfinx_compat.mesh_from_arrays`, on any
+supported DOLFINx) by DOLFINx's default path (on 0.5.2 the dual graph and graph partitioner) and by the serial
+one the adapter takes.
 
 Run::
 
@@ -80,20 +81,15 @@ def gmsh_table(size: float, rounds: int, order: int = 1) -> str:
 
 
 def create_mesh_table(size: float, rounds: int) -> str:
-    import dolfinx
-    import dolfinx.cpp
-    from mpi4py import MPI
-
     from fem_cell.fe import dolfinx_compat as compat
 
     pts = meshing.resample_polygon(shape_polygon("circle", (0.0, 0.0), 800), size).points
     x, cells, _ = meshing.gmsh_triangulate(pts, size)
     cells = np.ascontiguousarray(cells[:, compat.gmsh_triangle_perm(3)], dtype=np.int64)
     x = np.ascontiguousarray(x)
-    domain = compat._coordinate_domain(1)
     variants = {
-        "0.5.2 default (dual graph + partitioner, shared-facet ghosts)":
-            lambda: dolfinx.mesh.create_mesh(MPI.COMM_SELF, dolfinx.cpp.graph.AdjacencyList_int64(cells), x, domain),
+        "DOLFINx's default path (0.5.2: dual graph + partitioner, shared-facet ghosts)":
+            lambda: compat.mesh_from_arrays(cells, x, serial=False),
         "serial partitioner, no ghosts (compat.mesh_from_arrays)": lambda: compat.mesh_from_arrays(cells, x),
     }
     t = {k: [] for k in variants}
@@ -103,7 +99,9 @@ def create_mesh_table(size: float, rounds: int) -> str:
             f()
             if r:
                 t[k].append(time.process_time() - t0)
-    out = [f"create_mesh, {len(cells)} triangles:\n", "| variant | ms (median) | fastest |", "|---|---|---|"]
+    out = [f"create_mesh, {len(cells)} triangles, DOLFINx {compat.dolfinx.__version__} (0.9+ skips the partitioner "
+           "on one process by itself: there the two rows are the same call):\n",
+           "| variant | ms (median) | fastest |", "|---|---|---|"]
     for k, v in t.items():
         out.append(f"| {k} | {1e3 * np.median(v):.2f} | {1e3 * min(v):.2f} |")
     return "\n".join(out)

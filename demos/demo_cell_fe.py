@@ -37,7 +37,12 @@ from fem_cell.scene import load_scene
 from fem_cell.timeloop import run
 
 # ## Parameters
-SCENE = Path(__file__).parent / "scenes" / "circle.toml"  # the paper's circle, radius 0.5 at the origin
+# The scene is the paper's circle; its initial shape is read from the gmsh geometry ``meshes/circle.geo``
+# (radius 0.5 at the origin, four exact Circle arcs): ``shape.kind = "polygon"`` with a ``.geo`` file starts
+# the level set from n_points vertices on the boundary of the file's surface (``shape.params`` would set the
+# file's parameters, e.g. ``{ R = 0.6 }``).
+SCENE = Path(__file__).parent / "scenes" / "circle.toml"
+SHAPE = Path(__file__).resolve().parent.parent / "meshes" / "circle.geo"
 MESH_SIZE = 0.05  # target triangle size of the cell mesh
 DEGREE = 1  # Lagrange degree of b
 T = 0.02 if os.environ.get("CI") else 0.5555555555555556  # the paper's end time (50000 FD steps)
@@ -45,7 +50,7 @@ OUT = Path("out_cell_fe")
 # -
 
 scene = load_scene(SCENE, [f"method.fe.mesh_size={MESH_SIZE}", f"method.fe.degree={DEGREE}", f"time.T={T}",
-                           "method.name=fe"])
+                           "method.name=fe", "shape.kind=polygon", f"shape.file={SHAPE}"])
 stepper = make_stepper(scene)
 summary = run(scene, stepper, OUT)
 

@@ -31,13 +31,19 @@ def _rate(rows, field):
 
 
 @pytest.fixture(scope="module")
-def steady_p1():
-    return [steady_disk_errors(h, 1, 1) for h in STEADY_HS]
+def disk_geo(meshes_dir):
+    """meshes/disk.geo: the exact circle the disk tests mesh (at the radius they give)."""
+    return meshes_dir / "disk.geo"
 
 
 @pytest.fixture(scope="module")
-def steady_p2_curved():
-    return [steady_disk_errors(h, 2, 2) for h in STEADY_HS]
+def steady_p1(disk_geo):
+    return [steady_disk_errors(h, 1, 1, geo=disk_geo) for h in STEADY_HS]
+
+
+@pytest.fixture(scope="module")
+def steady_p2_curved(disk_geo):
+    return [steady_disk_errors(h, 2, 2, geo=disk_geo) for h in STEADY_HS]
 
 
 def test_steady_disk_p1_b_second_order(steady_p1):
@@ -63,22 +69,22 @@ def test_steady_disk_p2_curved(steady_p2_curved):
         assert getattr(rows[-1], field) < _bound("steady P2 curved", field, STEADY_HS[-1]), f"{field}: {rows[-1]}"
 
 
-def test_moving_disk_p2_curved_bdf2_second_order():
+def test_moving_disk_p2_curved_bdf2_second_order(disk_geo):
     """Exact shrinking disk, remeshed every step, dt = h/2: second order in b and in the flux."""
     hs = (0.2, 0.1, 0.05, 0.025)
-    rows = [moving_disk_errors(h, 2 * 2**i, degree=2, order=2, scheme="bdf2") for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 2 * 2**i, degree=2, order=2, scheme="bdf2", geo=disk_geo) for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
         assert getattr(rows[-1], field) < _bound("moving P2 curved BDF2", field, hs[-1]), f"{field}: {rows[-1]}"
 
 
-def test_moving_disk_p1_bdf1_first_order_preasymptotic():
+def test_moving_disk_p1_bdf1_first_order_preasymptotic(disk_geo):
     """P1 BDF1, dt = h: first order; at these coarse levels the measured rate is 0.77-0.84
     (the per-level rates rise 0.73, 0.84, 0.92 toward 1, docs/fe_solver.md), so 0.7 is asserted here
     and the asymptotic >= 0.8 on finer levels in the slow tier."""
     hs = (0.1, 0.05, 0.025, 0.0125)
-    rows = [moving_disk_errors(h, 2 * 2**i) for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 2 * 2**i, geo=disk_geo) for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 0.7, f"{field}: observed rate {rate:.2f}: {rows}"
@@ -86,9 +92,9 @@ def test_moving_disk_p1_bdf1_first_order_preasymptotic():
 
 
 @pytest.mark.slow
-def test_moving_disk_p1_bdf1_first_order_asymptotic():
+def test_moving_disk_p1_bdf1_first_order_asymptotic(disk_geo):
     hs = (0.05, 0.025, 0.0125, 0.00625)
-    rows = [moving_disk_errors(h, 4 * 2**i) for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 4 * 2**i, geo=disk_geo) for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 1 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
@@ -96,9 +102,9 @@ def test_moving_disk_p1_bdf1_first_order_asymptotic():
 
 
 @pytest.mark.slow
-def test_moving_disk_p2_curved_bdf2_fine():
+def test_moving_disk_p2_curved_bdf2_fine(disk_geo):
     hs = (0.1, 0.05, 0.025, 0.0125)
-    rows = [moving_disk_errors(h, 4 * 2**i, degree=2, order=2, scheme="bdf2") for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 4 * 2**i, degree=2, order=2, scheme="bdf2", geo=disk_geo) for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"

@@ -393,7 +393,8 @@ def _coordinate_domain(degree: int):
     return ufl.Mesh(el)
 
 
-def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: int = 1, comm=MPI.COMM_SELF):
+def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: int = 1, comm=MPI.COMM_SELF,
+                     serial: bool = True):
     """A triangle mesh from DOLFINx-ordered cell-node arrays.
 
     Parameters
@@ -406,6 +407,10 @@ def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: i
         Geometry degree (1 straight, 2 curved).
     comm : MPI communicator
         ``COMM_SELF`` by default: each cell mesh is serial.
+    serial : bool
+        On one process, skip the partitioning (0.5.2's default builds the dual graph and calls the graph
+        partitioner even then; 0.9+ skips it by itself, so there this changes nothing). ``False`` is DOLFINx's
+        default path (``benchmarks/bench_meshing.py`` compares the two).
     """
     domain = _coordinate_domain(degree)
     x = np.ascontiguousarray(x[:, :2], dtype=np.float64)
@@ -414,7 +419,7 @@ def mesh_from_arrays(cells: NDArray[np.int64], x: NDArray[np.float64], degree: i
         # 0.5.2's create_mesh first tries the bare array, and its TypeError (whose message prints both
         # arrays) cost more than the mesh: pass an adjacency list.
         adj = dolfinx.graph.create_adjacencylist(cells)
-        if comm.size == 1:  # a serial mesh: no dual graph, no graph partitioner, no ghosts
+        if comm.size == 1 and serial:  # a serial mesh: no dual graph, no graph partitioner, no ghosts
             return dolfinx.mesh.create_mesh(comm, adj, x, domain, ghost_mode=dolfinx.mesh.GhostMode.none,
                                             partitioner=_serial_partitioner_052)
         return dolfinx.mesh.create_mesh(comm, adj, x, domain)
