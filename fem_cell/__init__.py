@@ -4,6 +4,7 @@ Pipeline modules (each readable alone):
 
 * :mod:`fem_cell.model`   -- parameters and the normal speed V_n (the physics, in one place)
 * :mod:`fem_cell.shapes`  -- the paper's initial shapes and polygon files
+* :mod:`fem_cell.gmsh_geo` -- gmsh once per process; ``.geo`` files (``meshes/``): parameters, boundary polygon
 * :mod:`fem_cell.scene`   -- TOML scene files, validated
 * :mod:`fem_cell.levelset` -- the level set on the background grid (distance, ENO, reinit, geometry, contours)
 * :mod:`fem_cell.fe`      -- the FE pipeline (gmsh meshing, DOLFINx Newton for b, boundary flux, the DOLFINx adapter)

@@ -148,9 +148,10 @@ BAD_GEO = {
     "no surface": (GOOD + "Line(3) = {3, 1}; Curve Loop(1) = {1, 2, 3};\n", "defines no surface"),
     "two surfaces": (GOOD + "Line(3) = {3, 1}; Curve Loop(1) = {1, 2, 3}; Plane Surface(1) = {1};\n"
                      "Translate {2, 0, 0} { Duplicata { Surface{1}; } }\n", "defines 2 surfaces"),
-    "hole": ("For i In {0 : 7}\n  Point(i + 1) = {(1 - (i > 3) / 2) * Cos(i * Pi / 2), (1 - (i > 3) / 2) * Sin(i * Pi / 2), 0};"
-             "\nEndFor\nFor i In {0 : 3}\n  Line(i + 1) = {i + 1, (i + 1) % 4 + 1};\n  Line(i + 5) = {i + 5, (i + 1) % 4 + 5};"
-             "\nEndFor\nCurve Loop(1) = {1 : 4}; Curve Loop(2) = {5 : 8}; Plane Surface(1) = {1, 2};\n",
+    "hole": ("For i In {0 : 7}\n  r = 1 - (i > 3) / 2;\n  Point(i + 1) = {r * Cos(i * Pi / 2), r * Sin(i * Pi / 2), 0};\n"
+             "EndFor\nFor i In {0 : 3}\n  Line(i + 1) = {i + 1, (i + 1) % 4 + 1};\n"
+             "  Line(i + 5) = {i + 5, (i + 1) % 4 + 5};\nEndFor\n"
+             "Curve Loop(1) = {1 : 4}; Curve Loop(2) = {5 : 8}; Plane Surface(1) = {1, 2};\n",
              "more than one closed curve loop"),
 }
 
@@ -189,28 +190,23 @@ def test_scene_from_a_geo_file(tmp_path, meshes_dir):
 
 
 @pytest.mark.parametrize("shape, match", [
-    ({"kind": "polygon", "file": "nowhere.geo"}, r"shape.file: .*nowhere.geo: .geo file not found"),
-    ({"kind": "polygon", "file": "MESHES/disk.geo", "params": {"r": 1}}, r"shape.file: .*unknown parameter 'r'"),
-    ({"kind": "circle", "params": {"R": 1}}, "shape.params: only for shape.kind = 'polygon'"),
-    ({"kind": "polygon", "file": "MESHES/disk.geo", "params": {"R": "big"}}, r"shape.params = .*table of numbers"),
+    ('kind = "polygon"\nfile = "nowhere.geo"', r"shape.file: .*nowhere.geo: .geo file not found"),
+    ('kind = "polygon"\nfile = "MESHES/disk.geo"\nparams = { r = 1 }', r"shape.file: .*unknown parameter 'r'"),
+    ('kind = "circle"\nparams = { R = 1 }', "shape.params: only for shape.kind = 'polygon'"),
+    ('kind = "polygon"\nfile = "MESHES/disk.geo"\nparams = { R = "big" }', r"shape.params = .*table of numbers"),
+    ('kind = "polygon"\nfile = "MESHES/README.md"\nparams = { R = 1 }', "shape.params: only for a gmsh .geo"),
 ])
 def test_scene_bad_geo_input_exit_2(tmp_path, meshes_dir, capsys, shape, match):
     """Through the CLI: one line, exit code 2."""
-    from fem_cell.cli import main
-
-    if "file" in shape:
-        shape = dict(shape, file=shape["file"].replace("MESHES", str(meshes_dir)))
-    lines = ["[shape]"] + [f"{k} = {v!r}".replace("'", '"') if not isinstance(v, dict) else
-                           f"{k} = {{ " + ", ".join(f"{a} = {b!r}".replace("'", '"') for a, b in v.items()) + " }"
-                           for k, v in shape.items()]
-    scene = tmp_path / "s.toml"
-    scene.write_text("\n".join(lines) + "\n")
-    assert main(["check", str(scene)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
     import re
 
-    assert re.search(match, err), err
+    from fem_cell.cli import main
+
+    scene = tmp_path / "s.toml"
+    scene.write_text("[shape]\n" + shape.replace("MESHES", str(meshes_dir)) + "\n")
+    assert main(["check", str(scene)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(match, err), err
 
 
 def test_demo_scene_reads_a_meshes_file(scenes_dir):

@@ -3,7 +3,7 @@
 The stages of one step, one module each:
 
 * :mod:`fem_cell.fe.boundary` -- the zero contour; points, phi, kappa, P and V_n on the boundary
-* :mod:`fem_cell.fe.meshing`  -- boundary polygon -> gmsh mesh -> DOLFINx mesh
+* :mod:`fem_cell.fe.meshing`  -- boundary polygon (or a ``.geo`` file) -> gmsh mesh -> DOLFINx mesh
 * :mod:`fem_cell.fe.transfer` -- b^n (and b^{n-1}) from the old mesh onto the new one, continued outside it
 * :mod:`fem_cell.fe.actin`    -- the Newton solve for b (transient and moving-frame steady)
 * :mod:`fem_cell.fe.flux`     -- |grad b| on the boundary (variationally consistent residual flux)

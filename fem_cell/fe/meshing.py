@@ -359,7 +359,10 @@ def _curve_spline(nodes: NDArray[np.float64]) -> tuple[CubicSpline, NDArray[np.f
 
 
 def _boundary_cycle(edges: NDArray[np.int64], path: Path) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Order boundary edges ``(a, b)`` into one cycle: ``(vertices, edge)``, edge ``edge[i]`` joining vertex i to i + 1."""
+    """Order boundary edges ``(a, b)`` into one cycle.
+
+    Returns ``(vertices, edge)``: edge ``edge[i]`` joins ``vertices[i]`` to ``vertices[i + 1]``.
+    """
     incident: dict[int, list[int]] = {}
     for e, (a, b) in enumerate(edges.tolist()):
         incident.setdefault(a, []).append(e)
