@@ -216,3 +216,9 @@ def test_demo_scene_reads_a_meshes_file(scenes_dir):
     assert s["shape.file"].endswith("petal.geo") and s["shape.params"] == {"N": 512.0}
     a_ref, _ = parametric_area_length("petal")
     assert abs(polygon_area(s.polygon) / a_ref - 1) < 1e-4  # sampling at 2000 vertices: pi h^2 / 6 ~ 2e-6
+    # the resolved scene (what a run folder keeps for --resume) reads back to the same shape
+    import tomllib
+
+    from fem_cell.scene import scene_from_dict, to_toml
+
+    assert np.array_equal(scene_from_dict(tomllib.loads(to_toml(s))).polygon, s.polygon)
