@@ -293,9 +293,9 @@ def geo_boundary(path: str | Path, n: int = 2000, **params: float) -> NDArray[np
     Raises
     ------
     GeoFileError
-        As :func:`open_geo`.
+        As :func:`open_geo`, and a boundary that intersects itself.
     """
-    from .shapes import polygon_area
+    from .shapes import polygon_area, self_intersections
 
     if int(n) < 3:
         raise ValueError(f"n must be at least 3, got {n}")
@@ -319,6 +319,10 @@ def geo_boundary(path: str | Path, n: int = 2000, **params: float) -> NDArray[np
             # k points from the curve's start, evenly in arc length (the next curve starts at this one's end)
             pieces.append(_curve_points(g.gmsh, c, np.interp(np.linspace(0.0, length, k + 1)[:-1], s, t)))
         pts = np.vstack(pieces)
+        where = g.path
+    hits = self_intersections(pts)
+    if hits:
+        raise GeoFileError(f"{where}: the boundary intersects itself near {tuple(np.round(pts[hits[0][0]], 6))}")
     if polygon_area(pts) < 0:
         pts = pts[::-1].copy()
     return pts

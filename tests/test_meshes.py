@@ -139,12 +139,16 @@ def test_the_same_parameters_do_not_leak_into_the_next_file(meshes_dir):
     assert np.hypot(*big.T).max() == pytest.approx(0.9) and np.hypot(*again.T).max() == pytest.approx(0.5)
 
 
+BOWTIE = ("Point(1) = {0, 0, 0}; Point(2) = {1, 1, 0}; Point(3) = {1, 0, 0}; Point(4) = {0, 1, 0};\n"
+          "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};\n"
+          "Curve Loop(1) = {1 : 4}; Plane Surface(1) = {1};\n")
 GOOD = "Point(1) = {0, 0, 0}; Point(2) = {1, 0, 0}; Point(3) = {0, 1, 0};\nLine(1) = {1, 2}; Line(2) = {2, 3}; "
 BAD_GEO = {
     "syntax": ("Point(1) = {0, 0, 0, 0.1}\nPoin(2) = {1, 0, 0};\n", r"gmsh rejects it: .*line 2: syntax error"),
     "open loop": ("Point(1) = {0, 0, 0}; Point(2) = {1, 0, 0}; Point(3) = {0, 1, 0};\n"
                   "Line(1) = {1, 2}; Line(2) = {2, 3}; Curve Loop(1) = {1, 2}; Plane Surface(1) = {1};\n",
                   "not closed"),
+    "self-intersecting": (BOWTIE, "the boundary intersects itself near"),
     "no surface": (GOOD + "Line(3) = {3, 1}; Curve Loop(1) = {1, 2, 3};\n", "defines no surface"),
     "two surfaces": (GOOD + "Line(3) = {3, 1}; Curve Loop(1) = {1, 2, 3}; Plane Surface(1) = {1};\n"
                      "Translate {2, 0, 0} { Duplicata { Surface{1}; } }\n", "defines 2 surfaces"),

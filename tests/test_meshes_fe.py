@@ -81,7 +81,7 @@ def test_flux_on_a_spline_shape_balances(meshes_dir):
     solver.close()
 
 
-def test_bad_arguments(meshes_dir):
+def test_bad_arguments(meshes_dir, tmp_path):
     with pytest.raises(ValueError, match="order"):
         mesh_geo(meshes_dir / "disk.geo", 0.1, order=3)
     with pytest.raises(ValueError, match="size"):
@@ -90,6 +90,13 @@ def test_bad_arguments(meshes_dir):
         mesh_geo(meshes_dir / "disk.geo", 0.1, r=1.0)
     with pytest.raises(GeoFileError, match="not found"):
         mesh_geo(meshes_dir / "nothing.geo", 0.1)
+    # gmsh's 2D meshers do not return on a self-intersecting boundary: it is refused after the 1D mesh
+    bow = tmp_path / "bow.geo"
+    bow.write_text("Point(1) = {0, 0, 0}; Point(2) = {1, 1, 0}; Point(3) = {1, 0, 0}; Point(4) = {0, 1, 0};\n"
+                   "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};\n"
+                   "Curve Loop(1) = {1 : 4}; Plane Surface(1) = {1};\n")
+    with pytest.raises(GeoFileError, match="intersects itself"):
+        mesh_geo(bow, 0.1)
 
 
 def test_many_meshes_do_not_grow(meshes_dir):

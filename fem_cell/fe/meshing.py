@@ -18,8 +18,13 @@ interior from the tiniest edge, so the polygon is first resampled:
    with ``dolfinx.mesh.create_mesh`` on ``MPI.COMM_SELF`` (2-3x faster than
    ``gmshio.model_to_mesh``).
 
-gmsh is initialised once per process (terminal output off); every mesh is a
-fresh gmsh model that is removed afterwards.
+:func:`mesh_geo` meshes a gmsh ``.geo`` file instead (``meshes/disk.geo`` for
+the verification): gmsh meshes the file's own curves, so the boundary nodes lie
+on the exact circle or ellipse, and the same ``CellMesh`` comes out.
+
+gmsh is initialised once per process (terminal output off,
+:func:`fem_cell.gmsh_geo.gmsh_initialize`); every mesh is a fresh gmsh model
+that is removed afterwards.
 """
 
 from __future__ import annotations
@@ -36,9 +41,10 @@ from scipy.interpolate import CubicSpline
 
 from . import dolfinx_compat as compat
 from ..errors import GeoFileError
-from ..gmsh_geo import _gmsh_options, gmsh_initialize, open_geo  # noqa: F401  (_gmsh_options: benchmarks)
+from ..gmsh_geo import _gmsh_options  # noqa: F401  (benchmarks clear it)
+from ..gmsh_geo import geo_parameters, gmsh_initialize, open_geo
 from ..gmsh_geo import gmsh_set as _gmsh_set
-from ..shapes import polygon_area
+from ..shapes import polygon_area, self_intersections
 
 __all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "mesh_geo", "gmsh_initialize",
            "gmsh_triangulate", "BOUNDARY_FORMS"]
@@ -383,6 +389,20 @@ def _boundary_cycle(edges: NDArray[np.int64], path: Path) -> tuple[NDArray[np.in
     return verts, order
 
 
+def _check_boundary_mesh(gmsh: Any, g: Any) -> None:
+    """A self-intersecting boundary as GeoFileError (gmsh's 2D meshers do not return on one)."""
+    tags, coords, _ = gmsh.model.mesh.getNodes(1, -1, includeBoundary=True)
+    index = {int(t): i for i, t in enumerate(tags)}
+    lines = np.concatenate([gmsh.model.mesh.getElementsByType(1, abs(c))[1] for c in g.curves])
+    edges = np.array([index[int(t)] for t in lines], dtype=np.int64).reshape(-1, 2)
+    verts, _ = _boundary_cycle(edges, g.path)
+    x = coords.reshape(-1, 3)[:, :2]
+    hits = self_intersections(x[verts])
+    if hits:
+        raise GeoFileError(f"{g.path}: the boundary intersects itself near "
+                           f"{tuple(np.round(x[verts[hits[0][0]]], 6))}")
+
+
 def mesh_geo(path: str | Path, size: float, order: int = 1, algorithm: int = 6, smoothing: int = 1,
              **params: float) -> CellMesh:
     """Triangle mesh of the surface of a gmsh ``.geo`` file (e.g. ``meshes/disk.geo``).
@@ -422,8 +442,6 @@ def mesh_geo(path: str | Path, size: float, order: int = 1, algorithm: int = 6, 
         raise ValueError(f"order must be 1 or 2, got {order}")
     if not (size > 0 and math.isfinite(size)):
         raise ValueError(f"size must be a positive number, got {size}")
-    from ..gmsh_geo import geo_parameters
-
     if "lc" in geo_parameters(path):
         params.setdefault("lc", float(size))
     with open_geo(path, **params) as g:
@@ -431,10 +449,14 @@ def mesh_geo(path: str | Path, size: float, order: int = 1, algorithm: int = 6, 
         _gmsh_set(gmsh, Mesh_Algorithm=int(algorithm), Mesh_Smoothing=int(smoothing),
                   Mesh_MeshSizeExtendFromBoundary=1, Mesh_MeshSizeMax=float(size))
         try:
+            gmsh.model.mesh.generate(1)
+            _check_boundary_mesh(gmsh, g)
             gmsh.model.mesh.generate(2)
             if order == 2:
                 gmsh.model.mesh.setOrder(2)
         except Exception as exc:  # gmsh raises a bare Exception with its message
+            if isinstance(exc, GeoFileError):
+                raise
             raise GeoFileError(f"{g.path}: gmsh cannot mesh it: {exc}") from None
         tags, coords, _ = gmsh.model.mesh.getNodes()
         _, enodes = gmsh.model.mesh.getElementsByType(9 if order == 2 else 2, g.surface)
