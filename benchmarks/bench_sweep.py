@@ -47,7 +47,7 @@ def sweep_text(T: float) -> str:
 [set]
 "method.name" = "fd"
 "grid.h" = 0.1
-"grid.extent" = [-1.0, 2.0, -1.0, 1.0]
+"grid.extent" = [-1.0, {max(2.0, 1.2 + 4.0 * T)!r}, -1.0, 1.0]
 "time.T" = {T!r}
 "method.fd.velocity_lag" = 20
 "output.fields" = false
@@ -101,7 +101,8 @@ def rows(out: Path) -> list[dict[str, str]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=1, help="repeat the five measurements, interleaved")
-    ap.add_argument("--T", type=float, default=0.2, help="end time of each point (0.2: 2000 FD steps)")
+    ap.add_argument("--T", type=float, default=0.2, help="end time of each point (0.2: 2000 FD steps; the grid "
+                    "reaches as far as the fastest cell travels)")
     ap.add_argument("--out", type=Path, default=Path("/tmp/bench_sweep"))
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
