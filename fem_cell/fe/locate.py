@@ -176,7 +176,8 @@ class CellLocator:
             edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
             owner = np.tile(np.arange(len(tri), dtype=np.int32), 3)
             key = np.sort(edges, axis=1)
-            _, first, counts = np.unique(key, axis=0, return_index=True, return_counts=True)
+            key = key[:, 0] * (int(key.max()) + 1) + key[:, 1]  # one integer per edge: a 1-D unique
+            _, first, counts = np.unique(key, return_index=True, return_counts=True)
             once = first[counts == 1]
             mid = 0.5 * (self._X[edges[once, 0]] + self._X[edges[once, 1]])
             self._boundary = (cKDTree(mid), owner[once])

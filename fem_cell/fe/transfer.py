@@ -25,6 +25,7 @@ from dolfinx import fem
 
 from . import dolfinx_compat as compat
 from .locate import CellLocator
+from ..scene import SCHEMA, default
 
 __all__ = ["Transferred", "TransferInfo", "transfer"]
 
@@ -74,11 +75,11 @@ class TransferInfo(NamedTuple):
 
 
 #: What new dofs outside the old mesh get (``method.fe.outside``).
-OUTSIDE_RULES = ("extrapolate", "b0")
+OUTSIDE_RULES = SCHEMA["method.fe"]["outside"].choices
 
 
-def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float, outside: str = "extrapolate"
-             ) -> Transferred:
+def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
+             outside: str = default("method.fe.outside")) -> Transferred:
     """Move functions from ``old_mesh`` onto ``new_space``; new dofs outside the old mesh by the ``outside`` rule.
 
     Parameters
@@ -100,6 +101,8 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float, ou
     -------
     Transferred
     """
+    if outside not in OUTSIDE_RULES:
+        raise ValueError(f"outside must be one of {OUTSIDE_RULES}, got {outside!r}")
     pts = new_space.tabulate_dof_coordinates()[:, :2]
     old_space = levels[0].function_space
     if compat.geometry_degree(old_mesh) == 1 and compat.element_degree(old_space) in (1, 2):
@@ -116,8 +119,6 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float, ou
         # cell's polynomial cannot be continued through its affine map)
         out = [fem.Function(new_space) for _ in levels]
         return Transferred(out, compat.interpolate_nonmatching(out, list(levels), b0))
-    if outside not in OUTSIDE_RULES:
-        raise ValueError(f"outside must be one of {OUTSIDE_RULES}, got {outside!r}")
     beyond = None
     if outside == "extrapolate" and not inside.all():
         beyond = loc.nearest_boundary_cell(pts[~inside])

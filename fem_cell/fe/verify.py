@@ -32,6 +32,7 @@ from dolfinx import fem
 from . import dolfinx_compat as compat
 from .actin import ActinSolver
 from ..model import ModelParams
+from ..scene import default
 from .meshing import mesh_geo
 from .exact import ShrinkingDisk, radial_steady
 from ..gmsh_geo import meshes_dir
@@ -116,7 +117,7 @@ def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5
 
 def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, scheme: str = "bdf1",
                        t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None,
-                       outside: str = "extrapolate", geo: str | Path | None = None) -> Errors:
+                       outside: str = default("method.fe.outside"), geo: str | Path | None = None) -> Errors:
     """The exact self-similar disk on its prescribed circle, remeshed every step.
 
     Starts from the exact b at ``t0`` and takes ``nsteps`` equal steps to
