@@ -12,8 +12,7 @@ import pytest
 
 from fem_cell.errors import DependencyError
 from fem_cell.fe import dolfinx_compat as compat
-from fem_cell.fe.exact import circle
-from fem_cell.fe.meshing import mesh_polygon
+from fem_cell.fe.meshing import mesh_geo
 from dolfinx import fem  # noqa: E402  (after the adapter: it imports DOLFINx in the right order)
 import ufl  # noqa: E402
 
@@ -100,11 +99,11 @@ def test_mesh_from_arrays_two_triangles():
 
 
 @pytest.mark.parametrize("degree", [1, 2])
-def test_forms_compiled_once_reused_on_a_new_mesh(degree):
+def test_forms_compiled_once_reused_on_a_new_mesh(degree, meshes_dir):
     """One compiled form per UFL signature; bound to a second mesh, it integrates on that mesh."""
     counts = []
     for r in (0.5, 0.7):
-        cm = mesh_polygon(circle(r), 0.1, order=degree)
+        cm = mesh_geo(meshes_dir / "disk.geo", 0.1, order=degree, R=r)
         V = compat.function_space(cm.mesh, "Lagrange", degree)
         assert compat.element_degree(V) == degree
         u = fem.Function(V)
@@ -129,10 +128,10 @@ def test_forms_compiled_once_reused_on_a_new_mesh(degree):
 
 
 @pytest.mark.parametrize("degree", [1, 2])
-def test_interpolate_nonmatching_exact_inside_b0_outside(degree):
+def test_interpolate_nonmatching_exact_inside_b0_outside(degree, meshes_dir):
     """A degree-p polynomial moves exactly between meshes; new points outside the old mesh get the given value."""
-    old = mesh_polygon(circle(0.5), 0.08, order=degree)
-    new = mesh_polygon(circle(0.6, center=(0.05, 0.0)), 0.07, order=degree)
+    old = mesh_geo(meshes_dir / "disk.geo", 0.08, order=degree)
+    new = mesh_geo(meshes_dir / "disk.geo", 0.07, order=degree, R=0.6, xc=0.05)
     V0, V = (compat.function_space(m.mesh, "Lagrange", degree) for m in (old, new))
     f = (lambda x: 1.0 + 2.0 * x[0] - 3.0 * x[1]) if degree == 1 else (lambda x: 1.0 + x[0] * x[1] - x[1] ** 2)
     u0, g0 = fem.Function(V0), fem.Function(V0)
@@ -152,8 +151,8 @@ def test_interpolate_nonmatching_exact_inside_b0_outside(degree):
     assert np.allclose(g.x.array[deep_in], 7.0, atol=1e-12)
 
 
-def test_locate_and_eval_reproduce_a_linear_function():
-    cm = mesh_polygon(circle(0.5), 0.1)
+def test_locate_and_eval_reproduce_a_linear_function(meshes_dir):
+    cm = mesh_geo(meshes_dir / "disk.geo", 0.1)
     V = compat.function_space(cm.mesh, "Lagrange", 1)
     u = fem.Function(V)
     u.interpolate(lambda x: 1.0 + 2.0 * x[0] - 3.0 * x[1])
@@ -168,8 +167,8 @@ def test_locate_and_eval_reproduce_a_linear_function():
 
 
 @pytest.mark.parametrize("order", [1, 2])
-def test_vtk_mesh(order):
-    cm = mesh_polygon(circle(0.5), 0.2, order=order)
+def test_vtk_mesh(order, meshes_dir):
+    cm = mesh_geo(meshes_dir / "disk.geo", 0.2, order=order)
     topo, types, x = compat.vtk_mesh(cm.mesh)
     assert len(types) == cm.num_cells and x.shape[1] == 3
     V = compat.function_space(cm.mesh, "Lagrange", order)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from fem_cell.fe.actin import solve_steady
-from fem_cell.fe.exact import circle, radial_steady
+from fem_cell.fe.exact import radial_steady
 from fem_cell.model import ModelParams
-from fem_cell.fe.meshing import mesh_polygon
+from fem_cell.fe.meshing import mesh_geo, mesh_polygon
 from fem_cell.shapes import polygon_area, polygon_perimeter, shape_polygon
 
 from conftest import table_bound
@@ -44,29 +44,29 @@ def test_flux_layout(degree, order):
     assert np.all(fl.dbdn > 0)
 
 
-def test_flux_balances_the_steady_mass():
+def test_flux_balances_the_steady_mass(meshes_dir):
     """Steady disk: f b0 integral(d b/d n) ds = gamma integral(b) dx (the mass identity at rest)."""
     p = ModelParams()
-    cm = mesh_polygon(circle(0.5), 0.05, order=2)
+    cm = mesh_geo(meshes_dir / "disk.geo", 0.05, order=2)
     b, _ = solve_steady(cm, p, degree=2)
     fl = b.solver.flux()
     assert p.diffusion_factor * p.b0 * fl.integral == pytest.approx(p.gamma * b.solver.mass(), rel=1e-9)
 
 
-def test_flux_close_to_radial_reference_on_a_coarse_mesh():
+def test_flux_close_to_radial_reference_on_a_coarse_mesh(meshes_dir):
     p = ModelParams()
     ref = radial_steady(0.5, p.b0, p.gamma)
-    cm = mesh_polygon(circle(0.5), 0.1, order=2)
+    cm = mesh_geo(meshes_dir / "disk.geo", 0.1, order=2)  # the mesh of the table's levels
     b, _ = solve_steady(cm, p, degree=2)
     # the P2 curved steady-disk table's flux_max column (the same computation at h = 0.1 ... 0.0125), at h = 0.1
     hs, cols = TABLES["steady P2 curved"]
     assert np.abs(b.solver.flux().grad_b / ref.grad_b - 1).max() < table_bound(hs, cols["flux_max"], 0.1)
 
 
-def test_flux_bad_arguments():
+def test_flux_bad_arguments(meshes_dir):
     from fem_cell.fe.flux import boundary_flux, ordered_boundary_points
 
-    cm = mesh_polygon(circle(0.5), 0.2)
+    cm = mesh_geo(meshes_dir / "disk.geo", 0.2)
     b, _ = solve_steady(cm, ModelParams())
     s = b.solver
     with pytest.raises(ValueError, match="b0"):

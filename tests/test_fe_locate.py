@@ -8,15 +8,15 @@ from dolfinx import fem
 
 import fem_cell  # noqa: F401
 from fem_cell.fe import dolfinx_compat as compat
-from fem_cell.fe.exact import circle
 from fem_cell.fe.locate import CellLocator
-from fem_cell.fe.meshing import mesh_polygon
+from fem_cell.fe.meshing import mesh_geo
 
 
 @pytest.fixture(scope="module")
-def meshes():
-    old = mesh_polygon(circle(0.5), 0.05, smoothing=0)
-    new = mesh_polygon(circle(0.51) + [0.012, -0.004], 0.05, smoothing=0)  # overlaps, sticks out on the right
+def meshes(meshes_dir):
+    old = mesh_geo(meshes_dir / "disk.geo", 0.05, smoothing=0)
+    # overlaps, sticks out on the right
+    new = mesh_geo(meshes_dir / "disk.geo", 0.05, smoothing=0, R=0.51, xc=0.012, yc=-0.004)
     return old, new
 
 
@@ -60,7 +60,7 @@ def test_exact_for_polynomials_of_the_degree(meshes, degree):
     assert np.all(far == -1)
 
 
-def test_curved_mesh_is_refused():
-    cm = mesh_polygon(circle(0.5), 0.1, order=2)
+def test_curved_mesh_is_refused(meshes_dir):
+    cm = mesh_geo(meshes_dir / "disk.geo", 0.1, order=2)
     with pytest.raises(ValueError, match="curved"):
         CellLocator(compat.function_space(cm.mesh, "Lagrange", 2))

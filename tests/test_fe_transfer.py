@@ -9,18 +9,17 @@ import pytest
 from dolfinx import fem
 
 from fem_cell.fe import dolfinx_compat as compat
-from fem_cell.fe.exact import circle
-from fem_cell.fe.meshing import mesh_polygon
+from fem_cell.fe.meshing import mesh_geo
 from fem_cell.fe.timestep import MAX_HALVINGS, StepControl
 from fem_cell.fe.transfer import transfer
 
 
 @pytest.mark.parametrize("degree", [1, 2])
-def test_transfer_reproduces_polynomials_and_puts_b0_outside(degree):
+def test_transfer_reproduces_polynomials_and_puts_b0_outside(degree, meshes_dir):
     """A degree-p polynomial is moved exactly (to round-off) wherever the new dof lies in the old mesh; the
     new dofs outside the old mesh (the ring between radius 0.5 and 0.56) get b0 and are counted."""
-    old = mesh_polygon(circle(0.5), 0.08)
-    new = mesh_polygon(circle(0.56, center=(0.03, 0.0)), 0.07)
+    old = mesh_geo(meshes_dir / "disk.geo", 0.08)
+    new = mesh_geo(meshes_dir / "disk.geo", 0.07, R=0.56, xc=0.03)
     V0 = compat.function_space(old.mesh, "Lagrange", degree)
     u = lambda x: 1.0 + x[0] - 2.0 * x[1] + (x[0] * x[1] if degree == 2 else 0.0)  # noqa: E731
     f1, f2 = fem.Function(V0), fem.Function(V0)
@@ -41,12 +40,12 @@ def test_transfer_reproduces_polynomials_and_puts_b0_outside(degree):
 
 
 @pytest.mark.parametrize("degree", [1, 2])
-def test_extrapolation_outside_reproduces_polynomials(degree):
+def test_extrapolation_outside_reproduces_polynomials(degree, meshes_dir):
     """outside = "extrapolate": a degree-p polynomial is continued exactly (to round-off) to the new dofs outside
     the old mesh too (each takes the polynomial of the old cell at the nearest boundary edge, which is the
     polynomial itself)."""
-    old = mesh_polygon(circle(0.5), 0.08)
-    new = mesh_polygon(circle(0.56, center=(0.03, 0.0)), 0.07)
+    old = mesh_geo(meshes_dir / "disk.geo", 0.08)
+    new = mesh_geo(meshes_dir / "disk.geo", 0.07, R=0.56, xc=0.03)
     V0 = compat.function_space(old.mesh, "Lagrange", degree)
     u = lambda x: 1.0 + x[0] - 2.0 * x[1] + (x[0] * x[1] - x[1] ** 2 if degree == 2 else 0.0)  # noqa: E731
     f = fem.Function(V0)
@@ -59,8 +58,8 @@ def test_extrapolation_outside_reproduces_polynomials(degree):
     assert np.abs(res.functions[0].x.array - u(x.T)).max() < 1e-11
 
 
-def test_unknown_outside_rule_is_refused():
-    old = mesh_polygon(circle(0.5), 0.1)
+def test_unknown_outside_rule_is_refused(meshes_dir):
+    old = mesh_geo(meshes_dir / "disk.geo", 0.1)
     V0 = compat.function_space(old.mesh, "Lagrange", 1)
     with pytest.raises(ValueError, match="outside must be one of"):
         transfer([fem.Function(V0)], old.mesh, V0, b0=1.0, outside="zero")
