@@ -21,6 +21,7 @@ Run::
     .venv/bin/python benchmarks/bench_fe_coupling.py --settled   # about 2 min CPU
     .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --matched-reinit
     .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --outside b0
+    .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --dts 0.006 0.003 0.0015 0.00075
     .venv/bin/python benchmarks/bench_fe_coupling.py --circle    # about 2 min CPU
 """
 
@@ -129,12 +130,15 @@ def main() -> None:
     ap.add_argument("--matched-reinit", action="store_true", help="settled: reinitialise at the same times at every dt")
     ap.add_argument("--outside", choices=("extrapolate", "b0"), help="settled: method.fe.outside")
     ap.add_argument("--couplings", nargs="+", default=["first", "second"], choices=("first", "second"))
+    ap.add_argument("--dts", nargs="+", type=float, default=[0.006, 0.003, 0.0015],
+                    help="settled: the ladder of fixed steps")
     ap.add_argument("--circle", action="store_true")
     ap.add_argument("--h", type=float, default=1 / 20, help="grid spacing of the settled runs")
     ap.add_argument("--mesh", type=float, default=0.075, help="mesh size of the settled runs")
     args = ap.parse_args()
     if args.settled:
-        print(settled(h=args.h, mesh=args.mesh, matched_reinit=args.matched_reinit, outside=args.outside,
+        print(settled(dts=tuple(args.dts), h=args.h, mesh=args.mesh, matched_reinit=args.matched_reinit,
+                      outside=args.outside,
                       couplings=tuple(args.couplings)))
     if args.circle:
         print(circle())

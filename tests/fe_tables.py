@@ -1,7 +1,8 @@
 """The measured convergence tables of ``docs/fe_solver.md`` that FE tests take their bounds from.
 
-Made by ``python -m fem_cell.fe.verify`` (the disk at rest and the shrinking disk); a test's bound at a level is
-``conftest.table_bound`` of its column, the fitted model at that level with the table's scatter and a margin.
+Made by ``python -m fem_cell.fe.verify`` (the disk at rest and the shrinking disk; the flux-free circle's dt ladder
+over h: ``--time-h``); a test's bound at a level is ``conftest.table_bound`` of its column, the fitted model at that
+level with the table's scatter and a margin.
 """
 
 #: docs/fe_solver.md, ``python -m fem_cell.fe.verify``: the levels h and, per error, its column.
@@ -21,4 +22,11 @@ TABLES = {
     "moving P2 curved BDF2": ((0.2, 0.1, 0.05, 0.025, 0.0125), {
         "b_l2": (2.171e-03, 5.884e-04, 1.365e-04, 3.293e-05, 8.138e-06),
         "flux_max": (2.082e-01, 5.839e-02, 1.334e-02, 3.242e-03, 7.983e-04)}),
+    # ``python -m fem_cell.fe.verify --time-h``: the flux-free circle at T = 0.1, second-order coupling, the dt ladder
+    # fem_cell.fe.verify.TIME_DTS at each h: the largest |R difference| between consecutive dt (grid-scale noise,
+    # not converging in h), and |err R|, |err xc| against the ODE at the finest dt (the spatial error, O(h^2))
+    "flux-free circle dt ladder": ((1 / 15, 1 / 20, 1 / 30, 1 / 45), {
+        "dR_max": (5.408e-05, 4.436e-05, 2.966e-05, 4.593e-05),
+        "err_R": (1.316e-03, 7.620e-04, 3.333e-04, 1.477e-04),
+        "err_xc": (4.899e-04, 3.747e-04, 1.636e-04, 6.779e-05)}),
 }

@@ -160,23 +160,37 @@ def test_alternatives_run_and_stay_close(opts):
     assert abs(a["xa"] - b["xa"]) < 0.05 * a["xa"]
 
 
-def test_plain_reinit_drifts_more_than_subcell():
-    # the smoothed-sign SSO without the sub-cell fix moves the zero contour at every call
-    dt = make_stepper(circle_scene(20)).suggested_dt()
-    area = {}
-    for sub in (True, False):
-        st = make_stepper(circle_scene(20, reinit_subcell="second-order" if sub else "none",
-                                       reinit_preserve_area=False, reinit_every=1))
+def reinit_drifts(N: int, steps: int = 20) -> tuple[float, float]:
+    """The sub-cell area's drift over ``steps`` steps with a reinitialisation after each, sub-cell fix and plain
+    smoothed-sign SSO (area not restored), each less the same steps' motion without reinitialisation."""
+    # a frozen boundary (V = 0 is not available), so compare the change over the reinitialisations against the
+    # same steps' motion: the motion is equal, the drift is not
+    dt = make_stepper(circle_scene(N)).suggested_dt()
+
+    def change(**fd):
+        st = make_stepper(circle_scene(N, **fd))
         a0 = st.diagnostics()["area_subcell"]
-        # a frozen boundary (V = 0 is not available), so compare the change over 20 reinitialisations
-        # against the same 20 steps' motion: the motion is equal, the drift is not
-        run_steps(st, dt, 20)
-        area[sub] = st.diagnostics()["area_subcell"] - a0
-    ref = make_stepper(circle_scene(20, reinit_every=1000))
-    a0 = ref.diagnostics()["area_subcell"]
-    run_steps(ref, dt, 20)
-    da = ref.diagnostics()["area_subcell"] - a0
-    assert abs(area[True] - da) < 0.2 * abs(area[False] - da), (area, da)
+        run_steps(st, dt, steps)
+        return st.diagnostics()["area_subcell"] - a0
+
+    da = change(reinit_every=1000)
+    return tuple(abs(change(reinit_subcell=sub, reinit_preserve_area=False, reinit_every=1) - da)
+                 for sub in ("second-order", "none"))
+
+
+#: The drift table at h = 1/10 ... 1/40 (``python tests/test_fd_stepper.py``, docs/fd_reference.md): the ratio
+#: of the sub-cell fix's drift to the plain SSO's per level.
+DRIFT_NS = (10, 14, 20, 28, 40)
+DRIFT_RATIOS = (1.822e-02, 2.267e-02, 3.075e-02, 2.426e-02, 2.096e-02)
+
+
+def test_plain_reinit_drifts_more_than_subcell():
+    """The smoothed-sign SSO without the sub-cell fix moves the zero contour at every call, the second-order fix
+    much less: the ratio of the two drifts at h = 1/20 is bounded by the fitted model of the measured ratio table
+    over h (:data:`DRIFT_RATIOS`, about 1/40 on every level)."""
+    sub, plain = reinit_drifts(20)
+    bound = table_bound([1 / n for n in DRIFT_NS], DRIFT_RATIOS, 1 / 20)
+    assert sub < bound * plain, (sub, plain, bound)
 
 
 def test_driver_run_writes_outputs(tmp_path):
@@ -240,3 +254,15 @@ def test_checkpoint_of_a_moved_window(tmp_path):
     run_steps(st2, st2.suggested_dt(), 10)
     np.testing.assert_array_equal(st.psi, st2.psi)
     np.testing.assert_array_equal(st.b, st2.b)
+
+
+def _drift_table() -> None:
+    """Print the reinitialisation drift table of docs/fd_reference.md."""
+    print("| h | drift sub-cell fix | drift plain SSO | ratio |\n|---|---|---|---|")
+    for n in DRIFT_NS:
+        sub, plain = reinit_drifts(n)
+        print(f"| 1/{n} | {sub:.3e} | {plain:.3e} | {sub / plain:.3e} |", flush=True)
+
+
+if __name__ == "__main__":
+    _drift_table()

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import table_bound
+from fe_tables import TABLES
 from fem_cell.fe.verify import DISK_NSTEPS, TIME_DTS, flux_free_circle_dt, moving_disk_errors, observed_rate
 
 
@@ -23,13 +24,19 @@ def _xc_order(runs):
 def test_flux_free_circle_second_order_in_dt():
     """Heun for the whole step: the centroid converges at order >= 2 in dt (measured 5.1 over dt = 4e-3 ..
     5e-4 at h = 1/30: the differences 1.8e-4, 2.1e-5, 1.4e-7 fall faster than dt^2). The radius's time error
-    is below the contour's grid-scale noise at this h: its differences stay under 3e-5 (measured), against the
-    O(h^2) spatial error of 3e-4 that every level shares."""
-    runs = flux_free_circle_dt(1 / 30, TIME_DTS, "second")
+    is below the contour's grid-scale noise at this h, and the errors against the ODE at the finest dt are the
+    O(h^2) spatial error that every level shares: all three are bounded by the fitted model of the same ladder
+    measured at h = 1/15 ... 1/45 (``tests/fe_tables.py``, ``python -m fem_cell.fe.verify --time-h``)."""
+    h = 1 / 30
+    runs = flux_free_circle_dt(h, TIME_DTS, "second")
     rate = _xc_order(runs)
     assert rate >= 2 - 0.2, f"second-order coupling: xc order in dt {rate:.2f}; {runs}"
-    assert max(abs(b.R - a.R) for a, b in zip(runs, runs[1:])) < 5e-5, runs
-    assert abs(runs[-1].err_xc) < 3e-4 and abs(runs[-1].err_R) < 5e-4  # the spatial error at h = 1/30
+    hs, cols = TABLES["flux-free circle dt ladder"]
+    measured = {"dR_max": max(abs(b.R - a.R) for a, b in zip(runs, runs[1:])),
+                "err_R": abs(runs[-1].err_R), "err_xc": abs(runs[-1].err_xc)}
+    for key, value in measured.items():
+        bound = table_bound(hs, cols[key], h)
+        assert value < bound, f"{key} {value:.3e} >= {bound:.3e} at h = 1/30; {runs}"
 
 
 @pytest.mark.slow
@@ -53,13 +60,20 @@ def test_moving_disk_order_in_dt(scheme, order, meshes_dir):
         assert rate >= order - 0.2, f"{scheme} {field}: rate in dt {rate:.2f}; {rows}"
 
 
+#: docs/fe_solver.md, ``benchmarks/bench_fe_coupling.py --settled --couplings second --dts 0.006 0.003 0.0015
+#: 0.00075``: the settled means' differences between consecutive dt, on the row of the smaller dt.
+SETTLED_DIFFS = ((0.003, 0.0015, 0.00075), {"area": (3.213e-03, 1.153e-03, 8.714e-05),
+                                            "perimeter": (8.152e-03, 2.922e-03, 2.246e-04)})
+
+
 @pytest.mark.slow
 def test_settled_state_self_convergence_in_dt():
     """The circle in a following 3 x 3 window (h = 1/20, mesh 0.075) to T = 1.2, second-order coupling: the
     means of area and perimeter over t in [0.9, 1.2] at dt = 6e-3, 3e-3, 1.5e-3. Measured
     (``benchmarks/bench_fe_coupling.py --settled``, docs/fe_solver.md): differences 3.2e-3, 1.1e-3 in area
-    (order 1.50; the first-order coupling: 1.4e-2, 5.7e-3, order 1.28), so not the order 2 of the flux-free
-    circle and the moving disk; the bound is that table's order - 0.2 and its last area difference x 1.5."""
+    (order 1.48; the first-order coupling: 1.4e-2, 5.7e-3, order 1.29), so not the order 2 of the flux-free
+    circle and the moving disk over these levels; the bounds are that order - 0.2 and, for the last
+    difference, the fitted model of the same ladder continued to dt = 7.5e-4 (:data:`SETTLED_DIFFS`)."""
     import importlib.util
 
     from conftest import REPO
@@ -72,11 +86,13 @@ def test_settled_state_self_convergence_in_dt():
     for dt in dts:
         out, _, _ = bench._run(bench.SETTLED + [f"time.dt={dt}", "method.fe.coupling=\"second\""])
         means.append(bench._window_means(out / "diagnostics.csv"))
+    table_dts, cols = SETTLED_DIFFS
     for k in ("area", "perimeter"):
         d = [abs(b[k] - a[k]) for a, b in zip(means, means[1:])]
         rate = observed_rate(dts[1:], d)
         assert rate >= 1.5 - 0.2, f"settled {k}: order in dt {rate:.2f}; differences {d}"
-    assert abs(means[2]["area"] - means[1]["area"]) < 1.5 * 1.14e-3, means
+        bound = table_bound(table_dts, cols[k], dts[-1])
+        assert d[-1] < bound, f"settled {k}: difference {d[-1]:.3e} >= {bound:.3e} at dt = {dts[-1]}; {means}"
 
 
 def test_second_order_step_with_b_runs_and_resumes(tmp_path):

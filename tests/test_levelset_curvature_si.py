@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import fem_cell  # noqa: F401
+from conftest import table_bound
 from fem_cell.levelset import (
     Grid,
     SemiImplicitCurvature,
@@ -73,16 +74,34 @@ def explicit():
     return np.array([errors(*run_explicit(h)) for h in HS])
 
 
-@pytest.mark.parametrize("k, name, finest", [(0, "radius", 2.5e-4), (1, "contour", 2.5e-4)])
-def test_explicit_curve_shortening_second_order(explicit, k, name, finest):
+@pytest.mark.parametrize("k, name", [(0, "radius"), (1, "contour max")])
+def test_explicit_curve_shortening_second_order(explicit, k, name):
     errs = explicit[:, k]
     rate = observed_rate(HS, errs)
     assert rate >= 2.0 - 0.2, f"explicit curve shortening {name}: observed rate {rate:.2f}; errors {errs}"
-    assert errs[-1] < finest, f"explicit {name}: finest error {errs[-1]:.2e} (rate {rate:.2f})"
+    hs, col = TABLES[f"explicit {name}"]
+    finest = table_bound(hs, col, HS[-1])  # the fitted model of the measured five-level table
+    assert errs[-1] < finest, f"explicit {name}: finest error {errs[-1]:.2e} >= {finest:.2e} (rate {rate:.2f})"
 
 
 DTS = [0.004, 0.002, 0.001, 0.0005]
 DT_REF = 0.000125
+#: The semi-implicit steps of the table against the exact radius at h = 0.0125.
+SI_DTS = (0.016, 0.008, *DTS)
+
+#: The measured tables of docs/levelset.md ("Curve shortening"), made by ``python tests/test_levelset_curvature_si.py``
+#: (its ``_table``): levels and errors. The tests bound their finest level by ``conftest.table_bound`` of these.
+TABLES = {
+    "explicit radius": ((*HS, 0.00625), (1.33e-02, 2.83e-03, 4.71e-04, 1.56e-04, 3.65e-05)),
+    "explicit contour max": ((*HS, 0.00625), (1.21e-02, 2.80e-03, 4.59e-04, 1.51e-04, 3.47e-05)),
+    # temporal self-convergence at h = 0.025 against dt = DT_REF: "heun" reinitialised, "corrected" not
+    "heun temporal": (DTS, (6.11e-03, 3.13e-03, 1.38e-03, 5.34e-04)),
+    "corrected temporal": (DTS, (3.96e-04, 8.60e-05, 1.81e-05, 3.69e-06)),
+    # against the exact circle at h = 0.0125, reinitialised after every step
+    "heun radius": (SI_DTS, (1.01e-02, 4.85e-03, 3.83e-03, 3.28e-03, 1.79e-03, 9.24e-04)),
+    "heun contour max": (SI_DTS, (1.06e-02, 5.38e-03, 3.97e-03, 3.32e-03, 1.80e-03, 9.32e-04)),
+    "corrected radius": (SI_DTS, (2.00e-02, 1.20e-02, 4.50e-03, 6.00e-05, 1.30e-04, 1.75e-05)),
+}
 
 
 def test_semi_implicit_first_order_in_time():
@@ -92,10 +111,11 @@ def test_semi_implicit_first_order_in_time():
     errs = [abs(errors_signed(*run_si(0.025, dt)) - ref) for dt in DTS]
     rate = observed_rate(DTS, errs)
     assert rate >= 1.0 - 0.2, f"semi-implicit: temporal rate {rate:.2f}; errors {errs}"
-    assert errs[-1] < 1.5e-3, f"semi-implicit: temporal error {errs[-1]:.2e} at dt = {DTS[-1]}"
-    # against the exact solution (measured 1.8e-3 at dt = 0.001, h = 0.0125)
-    e = errors(*run_si(0.0125, 0.001))[0]
-    assert e < 2.5e-3, f"semi-implicit: radius error {e:.2e} at h = 0.0125, dt = 0.001"
+    bound = table_bound(*TABLES["heun temporal"], DTS[-1])
+    assert errs[-1] < bound, f"semi-implicit: temporal error {errs[-1]:.2e} >= {bound:.2e} at dt = {DTS[-1]}"
+    # against the exact solution: the fitted model of the measured dt table at h = 0.0125
+    e, bound = errors(*run_si(0.0125, 0.001))[0], table_bound(*TABLES["heun radius"], 0.001)
+    assert e < bound, f"semi-implicit: radius error {e:.2e} >= {bound:.2e} at h = 0.0125, dt = 0.001"
 
 
 def errors_signed(psi, g):
@@ -109,10 +129,13 @@ def test_corrected_scheme_second_order_in_time():
     errs = [abs(errors_signed(*run_si(0.025, dt, scheme="corrected", reinit=False)) - ref) for dt in DTS]
     rate = observed_rate(DTS, errs)
     assert rate >= 2.0 - 0.2, f"corrected: temporal rate {rate:.2f}; errors {errs}"
-    assert errs[-1] < 1e-5, f"corrected: temporal error {errs[-1]:.2e} at dt = {DTS[-1]}"
-    # with reinitialisation after every step, against the exact radius (measured 1.4e-4 vs 1.8e-3 for "heun")
-    e = errors(*run_si(0.0125, 0.001, scheme="corrected"))[0]
-    assert e < 3e-4, f"corrected: radius error {e:.2e} at h = 0.0125, dt = 0.001"
+    bound = table_bound(*TABLES["corrected temporal"], DTS[-1])
+    assert errs[-1] < bound, f"corrected: temporal error {errs[-1]:.2e} >= {bound:.2e} at dt = {DTS[-1]}"
+    # with reinitialisation after every step, against the exact radius: the fitted model of the measured dt
+    # table at h = 0.0125 (its errors change sign between dt = 4e-3 and 2e-3, where the spatial and the
+    # temporal error cancel, so the model's scatter, not its slope, sets this bound)
+    e, bound = errors(*run_si(0.0125, 0.001, scheme="corrected"))[0], table_bound(*TABLES["corrected radius"], 0.001)
+    assert e < bound, f"corrected: radius error {e:.2e} >= {bound:.2e} at h = 0.0125, dt = 0.001"
 
 
 def test_semi_implicit_allows_advective_steps():
@@ -120,8 +143,10 @@ def test_semi_implicit_allows_advective_steps():
     h, dt = 0.0125, 0.016
     psi, g = run_si(h, dt)
     e_rad, e_cont = errors(psi, g)
-    # measured 1.01e-2 and 1.06e-2 (docs/levelset.md): the first-order splitting error at this large step
-    assert e_rad < 1.5e-2 and e_cont < 1.5e-2, f"dt = {dt}: radius error {e_rad:.2e}, contour {e_cont:.2e}"
+    # the first-order splitting error at this large step: the fitted model of the measured dt tables
+    b_rad, b_cont = table_bound(*TABLES["heun radius"], dt), table_bound(*TABLES["heun contour max"], dt)
+    assert e_rad < b_rad and e_cont < b_cont, f"dt = {dt}: radius error {e_rad:.2e} (bound {b_rad:.2e}), " \
+                                              f"contour {e_cont:.2e} (bound {b_cont:.2e})"
     # the explicit scheme at 1.5x its limit blows up within 200 steps
     g, psi = grid(h)
     with np.errstate(all="ignore"):
@@ -138,10 +163,21 @@ def test_plane_is_a_fixed_point_and_moves_with_constant_speed():
     stepper = SemiImplicitCurvature(g, dt, 1.0)
     assert np.max(np.abs(stepper.step(psi) - psi)) < 1e-12
     # with V_rest the constant-extrapolation ghosts of the Godunov term perturb the edge nodes, and the implicit
-    # solve spreads that like exp(-distance / sqrt(dt C2)): measured 8e-7 (relative) at 15 cells from the edge
+    # solve spreads that: the 1-D Green's function of I - a L_h (a = dt C2 / h^2) falls by
+    # r = 1 + 1/(2a) - sqrt(1/a + 1/(4a^2)) per cell (modes that vary along the edge fall faster), and Heun's two
+    # solves compose two of them, ~ (1 + d) r^d at d cells. So beyond d cells from the edge the error is at most
+    # the error beyond d0 cells times (1 + d)/(1 + d0) r^(d - d0): from the edge (d0 = 0) to 5 cells, and from 5
+    # cells (past the ENO2 stencils that carry the source) to 15 and 20 (r = 0.38 here: 1e-6 and 1e-8)
     err = np.abs(stepper.step(psi, 0.7) - (psi - 0.7 * dt)) / (0.7 * dt)
-    assert np.max(err[15:-15, 15:-15]) < 2e-6
-    assert np.max(err[20:-20, 20:-20]) < 2e-8
+    a = dt * 1.0 / g.h**2
+    r = 1 + 1 / (2 * a) - math.sqrt(1 / a + 1 / (4 * a * a))
+
+    def beyond(d):
+        return np.max(err[d:err.shape[0] - d, d:err.shape[1] - d])
+
+    for d0, d in ((0, 5), (5, 15), (5, 20)):
+        bound = beyond(d0) * (1 + d) / (1 + d0) * r ** (d - d0)
+        assert beyond(d) < bound, f"{d} cells from the edge: {beyond(d):.2e} >= {bound:.2e} (r = {r:.3f})"
 
 
 def test_bad_input():
@@ -165,9 +201,10 @@ def _table():
     for k, name in ((0, "radius"), (1, "contour max")):
         print(f"| {name} | " + " | ".join(f"{e:.2e}" for e in ex[:, k]) + f" | {observed_rate(hs, ex[:, k]):.2f} |")
     for stages, scheme in ((2, "heun"), (2, "corrected"), (1, "heun")):
-        errs = [errors(*run_si(0.0125, dt, stages=stages, scheme=scheme))[0] for dt in [0.016, 0.008] + DTS]
-        print(f"semi-implicit stages={stages} {scheme}, h = 0.0125, dt = {[0.016, 0.008] + DTS}: radius errors")
-        print("| " + " | ".join(f"{e:.2e}" for e in errs) + " |")
+        errs = np.array([errors(*run_si(0.0125, dt, stages=stages, scheme=scheme)) for dt in SI_DTS])
+        print(f"semi-implicit stages={stages} {scheme}, h = 0.0125, dt = {list(SI_DTS)}: radius, contour max errors")
+        for k in (0, 1):
+            print("| " + " | ".join(f"{e:.2e}" for e in errs[:, k]) + " |")
     for scheme in ("heun", "corrected"):
         for reinit in (False, True):
             ref = errors_signed(*run_si(0.025, DT_REF, scheme=scheme, reinit=reinit))

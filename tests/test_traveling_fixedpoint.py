@@ -18,6 +18,9 @@ from conftest import table_bound
 PARAMS = ModelParams()
 EPS = math.sqrt(np.finfo(float).eps)
 COARSE = dict(mesh_size=0.05, n=400)
+#: docs/traveling.md, ``python -m fem_cell.traveling.convergence --fit-noise``: mesh sizes and the rms over the
+#: boundary dofs of (cosine fit / raw consistent flux - 1) at the fixed point (P1, mapped, n = 400).
+FIT_NOISE = ((0.1, 0.07, 0.05, 0.035, 0.025), (3.247e-03, 3.041e-03, 4.102e-03, 1.248e-03, 1.181e-03))
 
 
 @pytest.fixture(scope="module")
@@ -78,9 +81,12 @@ def test_fixed_point_is_a_fixed_point(two_starts):
     _, a, _ = two_starts
     gphi = np.linspace(0, math.pi, 201)
     assert np.max(np.abs(a.g_next(gphi) - a.g(gphi))) <= 1e-8 * np.max(a.g(gphi))
-    # the smooth fit stays close to the raw consistent flux: P1 noise at h = 0.05, measured rms 0.27 %
+    # the smooth fit stays close to the raw consistent flux it was fitted to: their difference is the raw flux's
+    # pointwise P1 error, bounded by the fitted model of its measured table over the mesh size (docs/traveling.md,
+    # ``python -m fem_cell.traveling.convergence --fit-noise``, n = 400: rms at h = 0.1 ... 0.025, order 0.84)
     rel = a.g_next(a.raw_phi) / a.raw_grad - 1.0
-    assert np.sqrt(np.mean(rel**2)) < 0.005
+    rms, bound = np.sqrt(np.mean(rel**2)), table_bound(*FIT_NOISE, COARSE["mesh_size"])
+    assert rms < bound, (rms, bound)
 
 
 def test_paper_mode_applies_the_shift():

@@ -12,7 +12,7 @@ Run ``python -m fem_cell.fe.verify`` to print the tables of ``docs/fe_solver.md`
 * :func:`flux_free_circle_errors`: the whole FE stepper with ``terms`` without
   ``"flux"`` against the ODE ``R' = A - C2/R``, ``xc' = B``;
 * :func:`flux_free_circle_dt`: the same at fixed h and a ladder of fixed steps (the order in time
-  of ``method.fe.coupling``).
+  of ``method.fe.coupling``); :func:`time_h_table` repeats that ladder over h (``--time-h``).
 * :func:`pipeline_balances`: the whole stepper with b, its run-time balances (area rate, transfer
   excess, flux integral, cell count) against h (``--balances``).
 """
@@ -38,7 +38,7 @@ from .exact import ShrinkingDisk, radial_steady
 from ..gmsh_geo import meshes_dir
 
 __all__ = ["Errors", "l2_error", "disk_geo", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
-           "DtRun", "flux_free_circle_dt", "observed_rate", "table", "BalanceRun", "pipeline_balances"]
+           "DtRun", "flux_free_circle_dt", "time_h_table", "observed_rate", "table", "BalanceRun", "pipeline_balances"]
 
 
 class Errors(NamedTuple):
@@ -269,6 +269,33 @@ TIME_DTS = (0.004, 0.002, 0.001, 0.0005)
 DISK_NSTEPS = (4, 8, 16, 32)
 
 
+#: The flux-free circle's dt ladder repeated over h (``--time-h``); dt = 4e-3 is cfl 0.9 at h = 1/45, so no
+#: step is shortened on any level.
+TIME_HS = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
+
+
+def time_h_table(hs=TIME_HS, coupling: str = "second") -> str:
+    """Markdown table of the flux-free circle's dt ladder (:data:`TIME_DTS`) at each h of ``hs``
+    (``python -m fem_cell.fe.verify --time-h``): the spread of R over the ladder, R's and xc's errors against
+    the ODE at the finest dt (the spatial error, the time error being below it) and the order of d xc."""
+    lines = [f"**Flux-free circle, T = 0.1, the dt ladder {', '.join(f'{d:g}' for d in TIME_DTS)} (cfl <= 1, "
+             f"reinitialised at the same times) at each h, coupling {coupling}**", "",
+             "| h | max abs d R | err R (ODE), finest dt | err xc (ODE), finest dt | order of d xc | s |",
+             "|---|---|---|---|---|---|"]
+    cols = []
+    for h in hs:
+        runs = flux_free_circle_dt(h, TIME_DTS, coupling)
+        dR = max(abs(b.R - a.R) for a, b in zip(runs, runs[1:]))
+        dx = [abs(b.xc - a.xc) for a, b in zip(runs, runs[1:])]
+        cols.append((dR, abs(runs[-1].err_R), abs(runs[-1].err_xc)))
+        lines.append(f"| 1/{round(1 / h)} | {dR:.3e} | {runs[-1].err_R:+.3e} | {runs[-1].err_xc:+.3e} | "
+                     f"{observed_rate(TIME_DTS[1:], dx):.2f} | {sum(r.seconds for r in runs):.1f} |")
+        print(lines[-1], flush=True)
+    cols = np.array(cols)
+    lines.append("| lsq rate | " + " | ".join(f"{observed_rate(hs, cols[:, j]):.2f}" for j in range(3)) + " | | |")
+    return "\n".join(lines)
+
+
 def time_tables() -> str:
     """Markdown tables of the time-step refinement at fixed h (``python -m fem_cell.fe.verify --time``)."""
     lines = ["**Flux-free circle, h = 1/30, T = 0.1, fixed dt (cfl 1), reinitialised at the same times**", "",
@@ -376,6 +403,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--quick", action="store_true", help="drop the finest level")
     ap.add_argument("--circle-only", action="store_true", help="only the flux-free circle table")
     ap.add_argument("--time", action="store_true", help="only the orders in dt at fixed h (method.fe.coupling)")
+    ap.add_argument("--time-h", action="store_true",
+                    help="only the flux-free circle's dt ladder at h = 1/15 ... 1/45 (the coupling test's bounds)")
     ap.add_argument("--cfl", action="store_true", help="only the flux-free circle at cfl 0.5, 0.75, 1 (both couplings)")
     ap.add_argument("--balances", action="store_true",
                     help="only the run-time balances of the pipeline with b against h (the FE stepper tests' bounds)")
@@ -392,6 +421,9 @@ def main(argv: list[str] | None = None) -> None:
                 d = st.diagnostics()
                 print(f"| {c} | {cfl:g} | {st.steps} | {math.sqrt(d['area'] / math.pi) - R_ode:+.3e} | "
                       f"{d['xc'] - x_ode:+.3e} |")
+        return
+    if args.time_h:
+        print(time_h_table())
         return
     if args.time:
         print(time_tables())

@@ -6,6 +6,7 @@ Run::
                                                        [--sizes 0.04 0.02 0.01 0.005] [--n 2000]
     .venv/bin/python -m fem_cell.traveling.convergence --settings-runs   # the results tables (~7 min)
     .venv/bin/python -m fem_cell.traveling.convergence --modes-runs      # fixed point vs cosine modes
+    .venv/bin/python -m fem_cell.traveling.convergence --fit-noise       # the fit against the raw flux
 
 Prints a markdown table per mode: h, cells, s0, k, area, iterations, and the
 successive differences ``d_i = |q(h_i) - q(h_{i+1})|`` with the observed
@@ -107,11 +108,35 @@ def modes_runs(modes: tuple[int, ...] = (2, 4, 6, 8, 12, 16), h: float = 0.01) -
     return "\n".join(lines)
 
 
+#: The fit-noise table's mesh sizes (n = 400 as in the iteration tests).
+FIT_NOISE_SIZES = (0.1, 0.07, 0.05, 0.035, 0.025)
+
+
+def fit_noise(sizes: tuple[float, ...] = FIT_NOISE_SIZES, n: int = 400, tol: float = 1e-8) -> str:
+    """The fixed point (P1, mapped) against the mesh size: the rms over the boundary dofs of
+    ``g_next / raw - 1``, the cosine fit against the raw consistent flux it was fitted to (the flux's
+    pointwise P1 error, which the smooth fit does not follow), and its least-squares order."""
+    lines = ["| h | cells | its | rms(fit / raw - 1) | max abs(fit / raw - 1) |", "|" + "---|" * 5]
+    rms = []
+    for h in sizes:
+        r = iterate(ModelParams(), TravelingSettings(mode="fixed-point", mesh_size=h, n=n, tol=tol))
+        rel = r.g_next(r.raw_phi) / r.raw_grad - 1.0
+        rms.append(float(np.sqrt(np.mean(rel**2))))
+        lines.append(f"| {h:g} | {r.field.cell_mesh.num_cells} | {len(r.history)} | {rms[-1]:.3e} | "
+                     f"{np.abs(rel).max():.3e} |")
+        print(lines[-1], flush=True)
+    slope = float(np.polyfit(np.log(sizes), np.log(rms), 1)[0])
+    lines.append(f"| lsq order | | | {slope:.2f} | |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--settings-runs", action="store_true",
                    help="instead: the paper's settings in both modes, meshers, elements and adjust values")
     p.add_argument("--modes-runs", action="store_true", help="instead: the fixed point against the fit's modes")
+    p.add_argument("--fit-noise", action="store_true",
+                   help="instead: the cosine fit against the raw flux over mesh sizes (the iteration test's bound)")
     p.add_argument("--mode", choices=["paper", "fixed-point", "both"], default="both")
     p.add_argument("--degree", type=int, choices=[1, 2], default=1)
     p.add_argument("--sizes", type=float, nargs="+", default=[0.04, 0.02, 0.01, 0.005])
@@ -123,6 +148,9 @@ def main(argv: list[str] | None = None) -> None:
         return
     if a.modes_runs:
         modes_runs()
+        return
+    if a.fit_noise:
+        print(fit_noise())
         return
     modes = ["paper", "fixed-point"] if a.mode == "both" else [a.mode]
     for mode in modes:
