@@ -10,7 +10,7 @@ from fem_cell.errors import SceneError, SolverFailure
 from fem_cell.fd import load_stepper, make_stepper
 from fem_cell.scene import load_scene, scene_from_dict
 
-from conftest import table_bound
+from conftest import TABLE_MARGIN, table_bound
 
 B0 = 20.0
 
@@ -73,6 +73,8 @@ def test_moving_circle_order_against_a_finer_grid():
     [method.fd]): area 2.39, perimeter 2.40, xc 3.65 (against a reference that has an error of its
     own, so the last level looks better than it is). The area centroid's displacement agrees to
     ~1e-5 (0.1 %) at every level with no clean order over this range: only its bound is checked.
+    The bounds at h = 1/40: the fitted model of the table of docs/fd_reference.md (this test with -s), and
+    for xa, which does not converge over this range, the largest of its levels, both with the table margin.
     """
     T = 0.005
     res = {}
@@ -82,13 +84,22 @@ def test_moving_circle_order_against_a_finer_grid():
         run_steps(st, T / n, n)
         res[N] = st.diagnostics()
     hs = np.array([1 / 10, 1 / 20, 1 / 40])
-    for key, expected, bound in (("area_subcell", 2.0, 3e-4), ("perimeter_contour", 2.0, 4e-4), ("xc", 2.0, 2e-5)):
+    for key, expected in (("area_subcell", 2.0), ("perimeter_contour", 2.0), ("xc", 2.0)):
         errs = np.array([abs(res[N][key] - res[80][key]) for N in (10, 20, 40)])
         p = float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
         print(f"{key}: errors {errs}, observed order {p:.2f}")
         assert p >= expected - 0.2, f"{key}: observed order {p:.2f} < {expected} - 0.2, errors {errs}"
-        assert errs[-1] < bound, f"{key}: error {errs[-1]:.3g} at h = 1/40"
-    assert abs(res[40]["xa"] - res[80]["xa"]) < 3e-5
+        bound = table_bound(hs, MOVING_CIRCLE[key], hs[-1])
+        assert errs[-1] < bound, f"{key}: error {errs[-1]:.3g} >= {bound:.3g} at h = 1/40"
+    dxa = [abs(res[N]["xa"] - res[80]["xa"]) for N in (10, 20, 40)]
+    print(f"xa: errors {dxa}")
+    assert dxa[-1] < TABLE_MARGIN * max(MOVING_CIRCLE["xa"]), dxa
+
+
+#: docs/fd_reference.md ("Verification of the moving run"), ``pytest tests/test_fd_stepper.py -k moving_circle -s``:
+#: the differences from the h = 1/80 run at h = 1/10, 1/20, 1/40.
+MOVING_CIRCLE = {"area_subcell": (4.45e-3, 9.35e-4, 1.62e-4), "perimeter_contour": (5.72e-3, 1.21e-3, 2.05e-4),
+                 "xc": (9.98e-4, 1.78e-4, 6.32e-6), "xa": (1.57e-5, 1.48e-5, 7.09e-6)}
 
 
 def test_checkpoint_round_trip(tmp_path):

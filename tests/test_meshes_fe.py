@@ -18,24 +18,55 @@ from fem_cell.fe.verify import observed_rate
 from fem_cell.model import ModelParams
 from fem_cell.shapes import polygon_area
 
+from conftest import MESHES, table_bound
+
 
 def _area(cm) -> float:
     return float(fem.assemble_scalar(compat.form(fem.Constant(cm.mesh, 1.0) * ufl.dx(domain=cm.mesh))))
 
 
-def test_disk_nodes_on_the_circle_and_curved_area_fourth_order(meshes_dir):
-    """Order 2: vertices and mid-edge nodes on the exact circle; the area of the quadratic cells is O(h^4)."""
-    hs = [0.2, 0.1, 0.05, 0.025]
+#: The levels of the two convergence tests below.
+HS = (0.2, 0.1, 0.05, 0.025)
+#: docs/fe_solver.md ("Disk meshes from meshes/disk.geo"), ``python tests/test_meshes_fe.py``: the area error of
+#: the curved disk and the largest normal error (degrees) on the ellipse, P1 and P2, at HS.
+TABLE = {"disk area": (3.873e-05, 2.429e-06, 1.520e-07, 9.499e-09),
+         "normals 1": (1.263e+00, 1.015e-01, 4.790e-03, 3.142e-04),
+         "normals 2": (1.014e-01, 4.798e-03, 2.755e-04, 1.926e-05)}
+
+
+def disk_area_errors(meshes_dir) -> list[float]:
+    """|area - pi R^2| of the order-2 disk.geo meshes at HS, checking that every node lies on the circle."""
     errs = []
-    for h in hs:
+    for h in HS:
         cm = mesh_geo(meshes_dir / "disk.geo", h, order=2, R=0.5)
         assert np.abs(np.hypot(*cm.boundary.T) - 0.5).max() < 1e-15
         assert np.abs(np.hypot(*cm.boundary_mid.T) - 0.5).max() < 1e-15
         assert len(cm.facets) == len(cm.boundary) and polygon_area(cm.boundary) > 0
         errs.append(abs(_area(cm) - math.pi * 0.25))
-    rate = observed_rate(hs, errs)
+    return errs
+
+
+def ellipse_normal_errors(meshes_dir, order: int) -> list[float]:
+    """The largest angle (degrees) between the boundary spline's normals and the ellipse's at HS."""
+    a, b = 0.4, 0.7
+    errs = []
+    for h in HS:
+        cm = mesh_geo(meshes_dir / "ellipse.geo", h, order=order)
+        pts, n, _ = ordered_boundary_points(cm, order)
+        assert np.abs((pts[:, 0] / a) ** 2 + (pts[:, 1] / b) ** 2 - 1).max() < 1e-14
+        exact = np.column_stack([pts[:, 0] / a**2, pts[:, 1] / b**2])
+        exact /= np.linalg.norm(exact, axis=1)[:, None]
+        errs.append(float(np.degrees(np.arccos(np.clip(np.sum(n * exact, axis=1), -1, 1))).max()))
+    return errs
+
+
+def test_disk_nodes_on_the_circle_and_curved_area_fourth_order(meshes_dir):
+    """Order 2: vertices and mid-edge nodes on the exact circle; the area of the quadratic cells is O(h^4)."""
+    errs = disk_area_errors(meshes_dir)
+    rate = observed_rate(HS, errs)
     assert rate >= 4 - 0.2, f"observed rate {rate:.2f}, errors {errs}"
-    assert errs[-1] < 2e-8  # measured 9.5e-9 (the polygon route of test_fe_meshing: 1.01e-8)
+    bound = table_bound(HS, TABLE["disk area"], HS[-1])  # the fitted model of the measured table
+    assert errs[-1] < bound, (errs, bound)
 
 
 def test_parameters_move_and_resize_the_disk(meshes_dir):
@@ -47,23 +78,15 @@ def test_parameters_move_and_resize_the_disk(meshes_dir):
 
 def test_boundary_normals_follow_gmsh_spacing(meshes_dir):
     """The ellipse's arcs get different spacings: the normals (from the boundary spline at the nodes' own arc
-    positions) converge to the exact ones at the spline's O(h^3) or better. Measured (degrees) at h = 0.2 ...
-    0.025: P1 1.3, 1.0e-1, 4.8e-3, 3.1e-4; P2 (vertices and mid-edge nodes) 1.0e-1, 4.8e-3, 2.8e-4, 1.9e-5.
-    At uniform positions they would stay 1-2 degrees off. Bounds: twice the finest measured."""
-    a, b = 0.4, 0.7
-    hs = [0.2, 0.1, 0.05, 0.025]
-    for order, bound in ((1, 6e-4), (2, 4e-5)):
-        errs = []
-        for h in hs:
-            cm = mesh_geo(meshes_dir / "ellipse.geo", h, order=order)
-            pts, n, _ = ordered_boundary_points(cm, order)
-            assert np.abs((pts[:, 0] / a) ** 2 + (pts[:, 1] / b) ** 2 - 1).max() < 1e-14
-            exact = np.column_stack([pts[:, 0] / a**2, pts[:, 1] / b**2])
-            exact /= np.linalg.norm(exact, axis=1)[:, None]
-            errs.append(float(np.degrees(np.arccos(np.clip(np.sum(n * exact, axis=1), -1, 1))).max()))
-        rate = observed_rate(hs, errs)
+    positions) converge to the exact ones at the spline's O(h^3) or better (:data:`TABLE`: P1 order 4.0, P2
+    (vertices and mid-edge nodes) 4.1 over h = 0.2 ... 0.025). At uniform positions they would stay 1-2 degrees
+    off. The finest level is bounded by the fitted model of the measured table."""
+    for order in (1, 2):
+        errs = ellipse_normal_errors(meshes_dir, order)
+        rate = observed_rate(HS, errs)
         assert rate >= 3 - 0.2, f"order {order}: observed rate {rate:.2f}, errors {errs}"
-        assert errs[-1] < bound, errs
+        bound = table_bound(HS, TABLE[f"normals {order}"], HS[-1])
+        assert errs[-1] < bound, (errs, bound)
 
 
 def test_flux_on_a_spline_shape_balances(meshes_dir):
@@ -105,3 +128,16 @@ def test_many_meshes_do_not_grow(meshes_dir):
     for i in range(5):
         mesh_geo(meshes_dir / "disk.geo", 0.2, R=0.5 + 0.01 * i)
     assert len(gmsh.model.list()) <= 1
+
+
+def _table() -> None:
+    """Print the table of docs/fe_solver.md that :data:`TABLE` copies."""
+    cols = {"disk area": disk_area_errors(MESHES), **{f"normals {o}": ellipse_normal_errors(MESHES, o) for o in (1, 2)}}
+    print("| h | disk.geo P2 area error | ellipse.geo P1 normal error (deg) | P2 normal error (deg) |\n|---|---|---|---|")
+    for i, h in enumerate(HS):
+        print(f"| {h:g} | " + " | ".join(f"{c[i]:.3e}" for c in cols.values()) + " |")
+    print("| lsq rate | " + " | ".join(f"{observed_rate(HS, c):.2f}" for c in cols.values()) + " |")
+
+
+if __name__ == "__main__":
+    _table()

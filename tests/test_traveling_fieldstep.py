@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import fem_cell  # noqa: F401
+from conftest import table_bound
 from fem_cell.errors import SolverFailure
 from fem_cell.fe.exact import radial_steady
 from fem_cell.model import ModelParams
@@ -23,16 +24,31 @@ def rate(hs, errs) -> float:
     return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
 
 
-@pytest.fixture(scope="module")
-def disk_shape():
+def _disk():
     """The circle of g = 0.2 from the shape step, with the speed set to 0 (the disk at rest)."""
     sh = solve_shape(lambda p: np.full_like(p, 0.2), PARAMS, n=1000)
     return replace(sh, k=0.0)
 
 
+def _reference(shape):
+    return radial_steady(shape.s0 / math.pi, PARAMS.b0, PARAMS.gamma, PARAMS.diffusion_factor)
+
+
+@pytest.fixture(scope="module")
+def disk_shape():
+    return _disk()
+
+
 @pytest.fixture(scope="module")
 def disk_reference(disk_shape):
-    return radial_steady(disk_shape.s0 / math.pi, PARAMS.b0, PARAMS.gamma, PARAMS.diffusion_factor)
+    return _reference(disk_shape)
+
+
+#: docs/traveling.md ("Field step on a disk at rest"), ``python tests/test_traveling_fieldstep.py``: the relative
+#: |grad b| errors at SIZES (rms over the boundary for the consistent flux, max for the paper gradient).
+DISK_TABLE = {"P1 consistent": (5.95e-03, 2.03e-03, 7.20e-04, 3.39e-04),
+              "P2 curved consistent": (1.98e-03, 5.16e-04, 1.30e-04, 3.19e-05),
+              "P1 paper": (1.37e-01, 7.02e-02, 3.47e-02, 1.74e-02)}
 
 
 def _disk_flux_errors(shape, ref, degree, curved, mesher="mapped"):
@@ -52,8 +68,8 @@ def test_disk_at_rest_p1_flux_first_order(disk_shape, disk_reference):
     errs = _disk_flux_errors(disk_shape, disk_reference, 1, False)
     r = rate(SIZES, errs)
     assert r >= 1.0 - 0.2, f"observed order {r:.2f}, errors {errs}"
-    # measured: 5.3e-3, 1.7e-3, 7.5e-4, 3.4e-4 (order 1.30; docs/traveling.md); bound with a 3x margin
-    assert errs[-1] < 1e-3, errs
+    # the finest level against the fitted model of its measured table (order 1.39)
+    assert errs[-1] < table_bound(SIZES, DISK_TABLE["P1 consistent"], SIZES[-1]), errs
 
 
 def test_disk_at_rest_p2_curved_flux_second_order(disk_shape, disk_reference):
@@ -61,8 +77,8 @@ def test_disk_at_rest_p2_curved_flux_second_order(disk_shape, disk_reference):
     errs = _disk_flux_errors(disk_shape, disk_reference, 2, True)
     r = rate(SIZES, errs)
     assert r >= 2.0 - 0.2, f"observed order {r:.2f}, errors {errs}"
-    # measured: 1.8e-3, 4.7e-4, 1.3e-4, 3.2e-5 (order 1.94)
-    assert errs[-1] < 1e-4, errs
+    # the finest level against the fitted model of its measured table (order 1.99)
+    assert errs[-1] < table_bound(SIZES, DISK_TABLE["P2 curved consistent"], SIZES[-1]), errs
 
 
 def test_disk_at_rest_b_matches_radial_profile(disk_shape, disk_reference):
@@ -75,17 +91,22 @@ def test_disk_at_rest_b_matches_radial_profile(disk_shape, disk_reference):
 
 def test_paper_gradient_first_order_on_the_disk(disk_shape, disk_reference):
     """(b0 - b(Q_i))/h is a one-sided difference: first order in h (b'' = O(1) at the boundary)."""
+    errs = _paper_errors(disk_shape, disk_reference)
+    r = rate(SIZES, errs)
+    assert r >= 1.0 - 0.2, f"observed order {r:.2f}, errors {errs}"
+    # the finest level against the fitted model of its measured table (max relative, order 1.00)
+    assert errs[-1] < table_bound(SIZES, DISK_TABLE["P1 paper"], SIZES[-1]), errs
+
+
+def _paper_errors(shape, ref):
     errs = []
     for h in SIZES:
         fs = FieldSolver(PARAMS, h)
-        res = fs.solve(disk_shape)
-        phi, g = paper_gradient(res, disk_shape, h, PARAMS.b0)
-        assert phi.shape == (len(disk_shape.polygon),) and np.all((phi >= 0) & (phi <= math.pi))
-        errs.append(float(np.abs(g / disk_reference.grad_b - 1.0).max()))
-    r = rate(SIZES, errs)
-    assert r >= 1.0 - 0.2, f"observed order {r:.2f}, errors {errs}"
-    # measured (max relative): 0.132, 0.068, 0.034, 0.0174 (order 0.97)
-    assert errs[-1] < 0.03, errs
+        res = fs.solve(shape)
+        phi, g = paper_gradient(res, shape, h, PARAMS.b0)
+        assert phi.shape == (len(shape.polygon),) and np.all((phi >= 0) & (phi <= math.pi))
+        errs.append(float(np.abs(g / ref.grad_b - 1.0).max()))
+    return errs
 
 
 def test_mapped_and_gmsh_meshers_agree(disk_reference):
@@ -145,3 +166,18 @@ def test_full_flux_form_is_half_form_with_half_speed_and_rate():
     assert np.max(np.abs(b_full - b_half)) < 1e-9 * PARAMS.b0
     # |grad b| is the same field, so the flux term of V_n is too
     assert np.allclose(fe_boundary_flux(full)[1], fe_boundary_flux(half)[1], rtol=1e-7)
+
+
+def _table() -> None:
+    """Print the disk-at-rest table of docs/traveling.md (the three error columns of the tests above)."""
+    shape = _disk()
+    ref = _reference(shape)
+    cols = [_disk_flux_errors(shape, ref, 1, False), _disk_flux_errors(shape, ref, 2, True), _paper_errors(shape, ref)]
+    print("| h | P1 consistent | P2 curved consistent | P1 paper `(b0 - b(Q))/h` |\n|---|---|---|---|")
+    for i, h in enumerate(SIZES):
+        print(f"| {h:g} | " + " | ".join(f"{c[i]:.2e}" for c in cols) + " |")
+    print("| order (least squares) | " + " | ".join(f"{rate(SIZES, c):.2f}" for c in cols) + " |")
+
+
+if __name__ == "__main__":
+    _table()
