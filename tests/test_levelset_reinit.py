@@ -17,6 +17,8 @@ from fem_cell.levelset import Grid, area_subcell, interface_displacement, reinit
 from fem_cell.levelset.exact import circle_distance, ellipse_distance
 from fem_cell.levelset.geometry import gradient
 
+from conftest import table_bound
+
 # h = 0.1 (R/6) is pre-asymptotic for the rates; its numbers are in the table of docs/levelset.md
 HS = [0.05, 0.025, 0.0125, 0.00625]
 CENTER = (0.013, 0.007)
@@ -127,18 +129,31 @@ def test_band_is_respected_and_distance_kept():
     assert np.max(np.abs(again - d)[np.abs(d) < 0.3]) < 2e-3
 
 
-def test_zero_nodes_and_square():
-    """A square with its sides on grid lines: psi0 = 0 at nodes; those stay zero and the contour stays put."""
-    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.05)
+def square(h):
+    """psi0 = 3 x the max-norm distance to the square [-0.5, 0.5]^2 (its sides on grid lines), reinitialised
+    over a band of 1.5 (area free); returns (grid, d, psi, the corner error beyond (0.5, 0.5))."""
+    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h)
     X, Y = g.mesh()
     d = np.maximum(np.abs(X), np.abs(Y)) - 0.5  # exact inside; outside the corners it is the max-norm
-    psi = reinitialize(3.0 * d, g, band=30, preserve_area=False)
+    psi = reinitialize(3.0 * d, g, band=round(1.5 / h), preserve_area=False)
+    corner = (X > 0.55) & (Y > 0.55) & (X < 0.8) & (Y < 0.8)
+    return g, d, psi, float(np.max(np.abs(psi - np.hypot(X - 0.5, Y - 0.5))[corner]))
+
+
+#: docs/levelset.md, ``python tests/test_levelset_reinit.py`` (its last table): the corner error of
+#: :func:`square` at h = 0.1 ... 0.0125.
+SQUARE_CORNER = ((0.1, 0.05, 0.025, 0.0125), (2.335e-02, 1.318e-02, 6.979e-03, 3.598e-03))
+
+
+def test_zero_nodes_and_square():
+    """A square with its sides on grid lines: psi0 = 0 at nodes; those stay zero and the contour stays put."""
+    g, d, psi, err = square(0.05)
     assert np.all(psi[d == 0.0] == 0.0)
     assert interface_displacement(d, psi, g) < 1e-12
     # outside the corners it becomes the Euclidean distance to the square; the corner is a kink of the
-    # interface, where the scheme is first order (measured 0.26 h)
-    corner = (X > 0.55) & (Y > 0.55) & (X < 0.8) & (Y < 0.8)
-    assert np.max(np.abs(psi - np.hypot(X - 0.5, Y - 0.5))[corner]) < 0.35 * g.h
+    # interface, where the scheme is first order: the fitted model of the measured table (0.23-0.29 h)
+    bound = table_bound(*SQUARE_CORNER, g.h)
+    assert err < bound, f"corner error {err / g.h:.3f} h >= {bound / g.h:.3f} h"
 
 
 def test_bad_input():
@@ -167,6 +182,10 @@ def _table():
     for h in (0.05, 0.025, 0.0125):
         row = [drift(h, 20, subcell=s, preserve_area=pa) / 20 for s in (True, "rs") for pa in (False, True)]
         print(f"| {h} | " + " | ".join(f"{v:.1e}" for v in row) + " |")
+    print("square, corner error beyond (0.5, 0.5):")
+    for h in SQUARE_CORNER[0]:
+        err = square(h)[3]
+        print(f"| {h} | {err:.3e} | {err / h:.3f} |")
 
 
 if __name__ == "__main__":

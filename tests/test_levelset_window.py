@@ -24,6 +24,8 @@ from fem_cell.levelset import (
 from fem_cell.levelset.exact import circle_distance
 from fem_cell.shapes import shape_polygon
 
+from conftest import table_bound
+
 
 def test_shift_keeps_values_and_extrapolates_planes():
     g = Grid.from_extent((0.0, 2.0, 0.0, 1.0), 0.1)
@@ -90,8 +92,15 @@ def test_long_translation_on_a_small_window():
     assert np.linalg.norm(c - cb) < 1e-4, f"window vs fixed grid: centroids differ by {np.linalg.norm(c - cb):.2e}"
     assert abs(area_subcell(psi, g) - area_subcell(psib, gb)) < 1e-4
     assert contour_set(psi, g).n_components == 1
-    # the scheme's own error after 240 steps and 24 reinitialisations at R/h = 8 (measured 9.5e-3)
-    assert np.linalg.norm(c - np.array(U) * T) < 1.5e-2
+    # the scheme's own error after 240 steps and 24 reinitialisations at R/h = 8: the fitted model of the same
+    # run's measured table over h (:data:`TRANSLATION`)
+    err, bound = np.linalg.norm(c - np.array(U) * T), table_bound(*TRANSLATION, h)
+    assert err < bound, (err, bound)
+
+
+#: docs/levelset.md ("Moving window"), ``python tests/test_levelset_window.py``: the distance of the following
+#: window's area centroid from the exact U T after the translation of the test above, against h.
+TRANSLATION = ((0.1, 0.08, 0.05, 0.04, 0.025), (3.299e-02, 2.724e-02, 9.480e-03, 6.599e-03, 2.478e-03))
 
 
 def test_bad_input():
@@ -107,3 +116,19 @@ def test_bad_input():
         shift_array(a, 1, 0, fill="distance")  # needs the grid: only recenter can do it
     with pytest.raises(ValueError, match="centroid"):
         recenter(g)
+
+
+def _table() -> None:
+    """Print the translation table of docs/levelset.md (:data:`TRANSLATION`)."""
+    R, U, T = 0.4, (1.0, 0.25), 6.0
+    hs, errs = TRANSLATION[0], []
+    print("| h | R/h | steps | abs(centroid - U T) |\n|---|---|---|---|")
+    for h in hs:
+        g, psi = translate(Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h), R, U, T, follow=True)
+        errs.append(float(np.linalg.norm(np.array(centroid_area(psi, g)) - np.array(U) * T)))
+        print(f"| {h:g} | {R / h:g} | {math.ceil(T / cfl_dt(h, 1.0))} | {errs[-1]:.3e} |")
+    print(f"| lsq rate | | | {float(np.polyfit(np.log(hs), np.log(errs), 1)[0]):.2f} |")
+
+
+if __name__ == "__main__":
+    _table()
