@@ -139,6 +139,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
                        "continued outward: O(d^2) at a distance d; straight-sided meshes, curved ones use 'b0') or "
                        "'b0' (the boundary value: O(d), which leaves an O(h) error in the flux that a smaller dt "
                        "does not remove)", choices=("extrapolate", "b0")),
+        "transport": Key("str", "weno5", "one-sided differences of the level set's Godunov transport: 'weno5' "
+                         "(fifth order where psi is smooth, Jiang-Peng) or 'eno2' (second order, the paper's)",
+                         choices=("weno5", "eno2")),
+        "contour": Key("str", "cubic", "vertices of the zero contour the mesh is built on: 'cubic' (the root of "
+                       "the cubic through four nodes along each grid edge, fourth order) or 'linear' (marching "
+                       "squares' linear root, second order and biased inward on a convex cell)",
+                       choices=("cubic", "linear")),
         "cfl": Key("float", 0.5, "advective CFL number of the level set", check=lambda c: 0 < c <= 1,
                    allowed="a number in (0, 1]"),
         "reinit_every": Key("int", 10, "reinitialise psi every J steps", check=lambda n: n >= 1,

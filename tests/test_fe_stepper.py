@@ -10,7 +10,7 @@ import pytest
 from fem_cell.errors import SceneError, SolverFailure
 from fem_cell.fe import make_stepper
 from fem_cell.fe.stepper import boundary_geometry
-from fem_cell.fe.verify import flux_free_circle_errors, observed_rate
+from fem_cell.fe.verify import PAPER_LEVEL_SET, flux_free_circle_errors, observed_rate
 from fem_cell.levelset.distance import signed_distance
 from fem_cell.levelset.grid import Grid
 from fem_cell.scene import scene_from_dict
@@ -61,21 +61,31 @@ def test_boundary_geometry_second_order():
 def test_flux_free_circle_follows_the_ode():
     """terms without "flux": the circle stays a circle with R' = A - C2/R, xc' = B (b not solved).
 
-    dt = cfl h / max|V|, boundary sampled at 1.5 h. The translation (Heun + ENO2) converges at second
-    order in xc (measured 2.3 over these levels); R, which the first-order curvature splitting moves, has
-    its error change sign near h = 1/27 and then decreases only slowly (1.9e-4 at h = 1/60, 1.1e-4 at
-    1/135, about 0.03 % of R), so only its bound is asserted (docs/fe_solver.md)."""
+    dt = cfl h / max|V|, boundary sampled at 1.5 h. With the paper's level set (ENO2 transport, linear
+    contour roots) the translation converges at second order in xc (measured 2.3 over these levels); R,
+    which the first-order curvature splitting moves, has its error change sign near h = 1/27 and then
+    decreases only slowly (1.9e-4 at h = 1/60, 1.1e-4 at 1/135, about 0.03 % of R), so only its bound is
+    asserted (docs/fe_solver.md). The default level set (WENO5, cubic contour roots) errs less in xc at every
+    level than that table's model (measured 3-40x less; its own errors are then not monotone in h: the
+    transport error is no longer the largest), and its R converges (measured order 3.4 over these levels,
+    1.1e-5 at h = 1/60): at least second order is asserted."""
     hs = [1 / 18, 1 / 27, 1 / 40, 1 / 60]
-    res = [flux_free_circle_errors(h, T=0.2) for h in hs]
+    res = [flux_free_circle_errors(h, T=0.2, fe=PAPER_LEVEL_SET) for h in hs]
     eR, ex = [r[0] for r in res], [r[1] for r in res]
     rate = observed_rate(hs, ex)
     assert rate >= 2 - 0.2, f"xc: observed rate {rate:.2f}, errors {ex}"
-    # the table of docs/fe_solver.md (``python -m fem_cell.fe.verify --circle-only``, h = 1/12 ... 1/90):
-    # xc at the fitted model of its column; R, which does not converge over this range, at the largest of the
-    # levels from 1/27 on, both with the table margin
+    # the table of docs/fe_solver.md (``python -m fem_cell.fe.verify --circle-only --paper-level-set``,
+    # h = 1/12 ... 1/90): xc at the fitted model of its column; R, which does not converge over this range, at
+    # the largest of the levels from 1/27 on, both with the table margin
     table_h = (1 / 12, 1 / 18, 1 / 27, 1 / 40, 1 / 60, 1 / 90)
-    assert ex[-1] < table_bound(table_h, (5.823e-3, 3.004e-3, 1.254e-3, 4.747e-4, 1.478e-4, 7.413e-5), hs[-1]), ex
+    table_xc = (5.823e-3, 3.004e-3, 1.254e-3, 4.747e-4, 1.478e-4, 7.413e-5)
+    assert ex[-1] < table_bound(table_h, table_xc, hs[-1]), ex
     assert max(eR[2:]) < TABLE_MARGIN * max(2.344e-5, 1.743e-4, 1.892e-4, 1.238e-4), eR
+    default = [flux_free_circle_errors(h, T=0.2) for h in hs]
+    model = [table_bound(table_h, table_xc, h, margin=1.0) for h in hs]
+    assert all(d[1] < m for d, m in zip(default, model)), f"default level set: xc {default} against {model}"
+    rate_R = observed_rate(hs, [d[0] for d in default])
+    assert rate_R >= 2 - 0.2, f"default level set: R observed rate {rate_R:.2f}; {default}"
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
 """Transport of psi: the paper's ENO2/Heun scheme and the normal-motion form against exact solutions.
 
 * translation of a circle at constant U: area, centroid and contour error at T;
-* expanding circle V = 1: R(t) = R0 + t;
+* expanding circle V = 1: R(t) = R0 + t, with the ENO2 and the WENO5 one-sided differences;
+* the Godunov |grad psi| of both against a smooth psi's (orders 2 and 5);
 * exactness: a plane is transported exactly; a constant V moves a plane exactly.
 
 ``python tests/test_levelset_advect.py`` prints the convergence tables of ``docs/levelset.md``.
@@ -23,6 +24,7 @@ from fem_cell.levelset import (
     centroid_area,
     cfl_dt,
     eno2_rhs,
+    godunov_norm,
     zero_contours,
 )
 from fem_cell.levelset.exact import circle_distance
@@ -51,15 +53,15 @@ def run_translation(h, U=(1.0, 0.5), T=0.5, c0=(-0.3, -0.2), R=0.5):
     return e_area, e_cent, e_cont
 
 
-def run_expanding(h, R0=0.3, T=0.4, c0=(0.013, -0.007)):
-    """Errors (radius from the area, contour) of a circle growing with V = 1."""
+def run_expanding(h, R0=0.3, T=0.4, c0=(0.013, -0.007), scheme="eno2"):
+    """Errors (radius from the area, contour) of a circle growing with V = 1 (``scheme`` of the transport)."""
     g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h)
     X, Y = g.mesh()
     psi = circle_distance(X, Y, c0, R0)
     n = math.ceil(T / cfl_dt(h, 1.0))
     dt = T / n
     for _ in range(n):
-        psi = advect_normal(psi, 1.0, h, dt)
+        psi = advect_normal(psi, 1.0, h, dt, scheme)
     R = R0 + T
     e_rad = abs(math.sqrt(area_subcell(psi, g) / math.pi) - R)
     p = zero_contours(psi, g)[0]
@@ -97,6 +99,38 @@ def test_expanding_circle_converges(expanding, k, name, expected, finest):
     assert errs[-1] < finest, f"expanding {name}: finest error {errs[-1]:.3e} >= {finest:.1e} (rate {rate:.2f})"
 
 
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_weno5_godunov_is_fifth_order(sign):
+    """Godunov |grad psi| on WENO5 one-sided differences: O(h^5) where psi is smooth (Jiang & Peng: the three
+    stencils' weights reach their ideal values; measured 4.95-5.0 over h = 1/16 .. 1/64), for motion either way;
+    ENO2's on the same psi is second order."""
+    errs, errs2, hs = [], [], []
+    for n in (32, 64, 128):
+        g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 2.0 / n)
+        X, Y = g.mesh()
+        psi = np.sin(2 * X) * np.cos(Y) + 0.3 * X
+        exact = np.hypot(2 * np.cos(2 * X) * np.cos(Y) + 0.3, -np.sin(2 * X) * np.sin(Y))
+        inner = (slice(6, -6), slice(6, -6))  # off the constant-extrapolation ghosts of the edge
+        hs.append(g.h)
+        errs.append(float(np.abs(godunov_norm(psi, sign, g.h, "weno5") - exact)[inner].max()))
+        errs2.append(float(np.abs(godunov_norm(psi, sign, g.h, "eno2") - exact)[inner].max()))
+    rate, rate2 = observed_rate(hs, errs), observed_rate(hs, errs2)
+    assert rate >= 5.0 - 0.2, f"WENO5 Godunov: observed rate {rate:.2f}; errors {errs}"
+    assert rate2 >= 2.0 - 0.2, f"ENO2 Godunov: observed rate {rate2:.2f}; errors {errs2}"
+    with pytest.raises(ValueError, match="scheme"):
+        godunov_norm(psi, sign, g.h, "weno3")
+
+
+def test_expanding_circle_weno5_no_worse_than_eno2(expanding):
+    """With WENO5 the expanding circle keeps order 2 (Heun in time at a fixed CFL number, and the contour's
+    linear roots) and errs less than with ENO2 at every level (measured 3x less)."""
+    weno = np.array([run_expanding(h, scheme="weno5") for h in HS])
+    for k, name in enumerate(("radius", "contour")):
+        rate = observed_rate(HS, weno[:, k])
+        assert rate >= 2.0 - 0.2, f"expanding circle, WENO5 {name}: observed rate {rate:.2f}; errors {weno[:, k]}"
+        assert np.all(weno[:, k] < expanding[:, k]), f"{name}: WENO5 {weno[:, k]} against ENO2 {expanding[:, k]}"
+
+
 def test_plane_is_transported_exactly():
     """ENO on a linear function is exact, and so is Heun for a constant velocity."""
     g = Grid.from_extent((0.0, 1.0, 0.0, 1.0), 0.05)
@@ -110,10 +144,12 @@ def test_plane_is_transported_exactly():
     inner = (slice(5, -5), slice(5, -5))
     exact = psi - dt * (U[0] * a + U[1] * b)
     assert np.max(np.abs(out - exact)[inner]) < 1e-14
-    # normal motion of a unit-gradient plane: psi - V dt, for V of either sign
-    for V in (0.9, -0.9):
-        out = advect_normal(psi, V, g.h, dt)
-        assert np.max(np.abs(out - (psi - V * dt))[inner]) < 1e-14
+    # normal motion of a unit-gradient plane: psi - V dt, for V of either sign and both one-sided differences
+    # (WENO5's stencils reach 3 nodes: 6 from the edge after two stages)
+    for scheme, cut in (("eno2", inner), ("weno5", (slice(7, -7), slice(7, -7)))):
+        for V in (0.9, -0.9):
+            out = advect_normal(psi, V, g.h, dt, scheme)
+            assert np.max(np.abs(out - (psi - V * dt))[cut]) < 1e-14, scheme
 
 
 def test_rhs_is_upwind_for_both_signs():

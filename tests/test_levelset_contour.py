@@ -1,4 +1,5 @@
-"""Zero contours: closed CCW polygons, sub-cell accurate (second order), components, holes, the grid edge."""
+"""Zero contours: closed CCW polygons, sub-cell accurate (second order; fourth with the cubic refinement),
+components, holes, the grid edge."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 
 import fem_cell  # noqa: F401
 from fem_cell.levelset import Grid, contour_set, signed_distance, zero_contours
-from fem_cell.levelset.contour import polygon_signed_area
+from fem_cell.levelset.contour import polygon_signed_area, refine_contour
 from fem_cell.levelset.exact import circle_distance, ellipse_distance
 from fem_cell.shapes import shape_polygon
 
@@ -37,6 +38,46 @@ def test_circle_contour_closed_ccw_and_second_order():
     # linear interpolation along grid edges: error h^2 |psi''| / 8 (measured 1.9-2.0)
     assert rate >= 2.0 - 0.2, f"contour vertex error: observed rate {rate:.2f}; errors {errs}"
     assert errs[-1] < 1e-4, f"finest contour error {errs[-1]:.2e}"
+
+
+def test_refined_contour_is_fourth_order_and_unbiased():
+    """The cubic root along each vertex's grid edge: interpolation error O(h^4 |psi''''|), so order 4 on the
+    ellipse (measured 3.9 on a circle over h = 1/10 .. 1/160). Marching squares' linear roots lie inside a
+    convex cell (psi is convex along any grid line through it: the chord's root is where psi <= 0); the
+    refined vertices' mean signed error is of their O(h^4) size, not the O(h^2) inward bias."""
+    errs, bias_lin, bias_cub = [], [], []
+    for h in HS:
+        g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h)
+        X, Y = g.mesh()
+        psi = ellipse_distance(X, Y, CENTER, 0.4, 0.7)
+        (p,) = contour_set(psi, g).polygons
+        q = refine_contour(p, psi, g)
+        assert q.shape == p.shape and polygon_signed_area(q) > 0
+        d_lin = ellipse_distance(p[:, 0], p[:, 1], CENTER, 0.4, 0.7)
+        d_cub = ellipse_distance(q[:, 0], q[:, 1], CENTER, 0.4, 0.7)
+        assert d_lin.max() <= 1e-14, f"h = {h}: a linear root outside the convex cell ({d_lin.max():.2e})"
+        errs.append(float(np.abs(d_cub).max()))
+        bias_lin.append(float(-d_lin.mean()))
+        bias_cub.append(float(abs(d_cub.mean())))
+    rate = observed_rate(HS, errs)
+    assert rate >= 4.0 - 0.2, f"refined contour vertex error: observed rate {rate:.2f}; errors {errs}"
+    assert observed_rate(HS, bias_lin) >= 2.0 - 0.2, bias_lin
+    assert all(c < e for c, e in zip(bias_cub, errs)), (bias_cub, errs)
+
+
+def test_refined_contour_is_exact_for_cubics_along_grid_lines():
+    """psi = (x - a)^2 + (y - b)^2 - R^2 is quadratic along every grid line, so the cubic through four nodes is
+    psi itself there and the refined vertices lie on the circle to round-off (the linear ones by O(h^2))."""
+    g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), 0.1)
+    X, Y = g.mesh()
+    R = 0.55
+    psi = (X - CENTER[0]) ** 2 + (Y - CENTER[1]) ** 2 - R**2
+    (p,) = contour_set(psi, g).polygons
+    q = refine_contour(p, psi, g)
+    r_lin = np.hypot(p[:, 0] - CENTER[0], p[:, 1] - CENTER[1])
+    r_cub = np.hypot(q[:, 0] - CENTER[0], q[:, 1] - CENTER[1])
+    assert np.abs(r_lin - R).max() > 1e-3
+    assert np.abs(r_cub - R).max() < 1e-13, np.abs(r_cub - R).max()
 
 
 def test_contour_through_nodes_has_no_duplicates():

@@ -8,6 +8,8 @@ import inspect
 import pytest
 
 import fem_cell.stages as stages
+from fem_cell.levelset.advect import SCHEMES
+from fem_cell.levelset.contour import CONTOUR_RULES
 from fem_cell.methods import METHODS
 from fem_cell.model import ModelParams
 from fem_cell.scene import SCHEMA, default, derived_Vd
@@ -57,6 +59,9 @@ def test_defaults_come_from_the_schema():
                      ("max_it", "newton_max_it")):
         assert sig[arg].default == default(f"method.fe.{key}"), arg
     assert TIME_SCHEMES == SCHEMA["method.fe"]["time_scheme"].choices
+    # the level-set kernels' rule names are the scene's choices
+    assert set(SCHEMES) == set(SCHEMA["method.fe"]["transport"].choices)
+    assert CONTOUR_RULES == SCHEMA["method.fe"]["contour"].choices
 
 
 def test_one_registry_of_methods():

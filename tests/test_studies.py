@@ -49,11 +49,15 @@ def test_convergence_quick(tmp_path):
     fams = {r["family"] for r in res["rows"]}
     assert fams == {"FD", "FE P1"} and all(r["status"] == "ok" for r in res["rows"])  # no family dropped out
     assert len(res["rows"]) == 6  # three levels each
-    # the errors of the finest level of each family are small against the reference (T = 0.01: the
-    # boundary moved ~0.03); the full-size orders are in docs/validation.md
+    # the finest level of the other family is close to the reference (T = 0.01: the boundary moved ~0.03), and
+    # so is the reference family's own finest run (its error is NaN by design where its levels were not
+    # monotone, so it is compared directly); the full-size orders are in docs/validation.md
+    ref_fam = res["reference_family"]
+    assert ref_fam in fams
     for fam in fams:
         finest = [r for r in res["rows"] if r["family"] == fam][-1]
-        assert finest["err_area"] < 0.01 * finest["area"], finest
+        err = finest["err_area"] if fam != ref_fam else abs(finest["area"] - res["reference"]["area"])
+        assert err < 0.01 * finest["area"], finest
 
 
 def test_stability_quick_classifies_ftcs_by_its_limit(tmp_path):

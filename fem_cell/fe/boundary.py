@@ -26,7 +26,7 @@ from scipy.ndimage import map_coordinates
 from scipy.spatial import cKDTree
 
 from ..errors import SolverFailure
-from ..levelset.contour import contour_set
+from ..levelset.contour import CONTOUR_RULES, contour_set, refine_contour
 from ..levelset.geometry import curvature, normals
 from ..levelset.grid import Grid
 from ..model import ModelParams, normal_speed
@@ -37,8 +37,12 @@ __all__ = ["cell_contour", "BoundarySample", "sample_boundary", "boundary_geomet
            "BoundaryValues", "project_onto", "BoundarySpeed", "boundary_speed"]
 
 
-def cell_contour(psi: NDArray[np.float64], grid: Grid, t: float = 0.0, step: int = 0) -> NDArray[np.float64]:
+def cell_contour(psi: NDArray[np.float64], grid: Grid, t: float = 0.0, step: int = 0, rule: str = "linear"
+                 ) -> NDArray[np.float64]:
     """The zero contour of psi as one counter-clockwise polygon ``(N, 2)``.
+
+    ``rule`` (:data:`~fem_cell.levelset.contour.CONTOUR_RULES`): the vertices at marching squares'
+    linear roots, or moved to the cubic's (:func:`~fem_cell.levelset.contour.refine_contour`).
 
     Raises
     ------
@@ -57,6 +61,10 @@ def cell_contour(psi: NDArray[np.float64], grid: Grid, t: float = 0.0, step: int
         raise SolverFailure(f"fe: the cell's boundary split into {cs.n_components} pieces with {cs.n_holes} "
                             f"hole(s) at t = {t:.6g} (step {step}): a topology change the FE "
                             "mesh cannot follow", t=t, step=step)
+    if rule == "cubic":
+        return refine_contour(cs.polygons[0], psi, grid)
+    if rule != "linear":
+        raise ValueError(f"rule must be one of {CONTOUR_RULES}, got {rule!r}")
     return cs.polygons[0]
 
 

@@ -46,7 +46,7 @@ from ..gmsh_geo import geo_parameters, gmsh_initialize, open_geo
 from ..gmsh_geo import gmsh_set as _gmsh_set
 from ..shapes import polygon_area, self_intersections
 
-__all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "mesh_geo", "gmsh_initialize",
+__all__ = ["boundary_moments", "ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "mesh_geo", "gmsh_initialize",
            "gmsh_triangulate", "BOUNDARY_FORMS"]
 
 log = logging.getLogger(__name__)
@@ -193,6 +193,32 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12, thin
     s_closed = np.concatenate([s_targets, [length]])
     spline = CubicSpline(s_closed, np.vstack([samples, samples[:1]]), bc_type="periodic")
     return ResampledBoundary(samples[0::2].copy(), samples[1::2].copy(), length, spline)
+
+
+_GAUSS5 = np.polynomial.legendre.leggauss(5)
+
+
+def boundary_moments(rb: ResampledBoundary) -> tuple[float, float, float]:
+    """Area and centroid of the region the spline of ``rb`` bounds.
+
+    Green's theorem, ``A = 1/2 (x dy - y dx)``, ``A xc = x^2/2 dy``, ``A yc = -y^2/2 dx`` integrated
+    around the curve by 5-point Gauss-Legendre on each cubic piece: exact, the integrands being
+    polynomials of degree <= 8 there. The polygon of the vertices instead cuts every chord's
+    segment off the curve (a relative ``O((l kappa)^2)`` deficit for chords of length ``l``).
+
+    Returns
+    -------
+    (area, xc, yc)
+    """
+    knots = rb.spline.x
+    lo, half = knots[:-1], 0.5 * np.diff(knots)
+    xg, wg = _GAUSS5
+    s = (lo + half)[:, None] + half[:, None] * xg[None, :]
+    w = (half[:, None] * wg[None, :]).ravel()
+    p, dp = rb.spline(s.ravel()), rb.spline(s.ravel(), 1)
+    x, y, dx, dy = p[:, 0], p[:, 1], dp[:, 0], dp[:, 1]
+    area = 0.5 * float(np.dot(w, x * dy - y * dx))
+    return area, 0.5 * float(np.dot(w, x * x * dy)) / area, -0.5 * float(np.dot(w, y * y * dx)) / area
 
 
 #: How the boundary is handed to gmsh (see :func:`mesh_polygon`).

@@ -2,7 +2,8 @@ r"""The level-set stages of the FE step: extension of V_n, transport of psi, rei
 
 * :meth:`LevelSetMotion.extend` -- the boundary speed to the grid nodes of the narrow band
   (closest point, constant along the normal; :meth:`fem_cell.levelset.band.NarrowBand.extend`), 0 beyond;
-* :meth:`LevelSetMotion.move` -- ``psi^{n+1}``: Godunov ENO2 + Heun for the explicit speed, then
+* :meth:`LevelSetMotion.move` -- ``psi^{n+1}``: Godunov (WENO5 or ENO2 one-sided differences,
+  ``method.fe.transport``) + Heun for the explicit speed, then
   (``curvature = "semi-implicit"``) the curvature motion ``psi_t = C2 kappa |grad psi|`` by the
   semi-implicit step (:class:`fem_cell.levelset.curvature_si.SemiImplicitCurvature`); Lie
   splitting of the two;
@@ -28,13 +29,15 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..levelset.advect import normal_rhs
+from ..levelset.advect import SCHEMES, normal_rhs
 from ..levelset.band import NarrowBand
+from ..levelset.contour import contour_set, refine_contour
+from .meshing import boundary_moments, resample_polygon
 from ..levelset.curvature_si import SemiImplicitCurvature
 from ..levelset.grid import Grid
 from ..model import ModelParams
 
-__all__ = ["LevelSetMotion", "Predicted", "REINIT_BAND"]
+__all__ = ["LevelSetMotion", "Predicted", "REINIT_BAND", "cubic_contour_area"]
 
 #: The band (grid cells): psi is reinitialised within it and clamped to +-REINIT_BAND h beyond, and all
 #: the level-set work runs on the block of nodes around it.
@@ -58,6 +61,20 @@ class Predicted(NamedTuple):
     dt: float
 
 
+def cubic_contour_area(psi: NDArray[np.float64], grid: Grid) -> tuple[float, float] | None:
+    """Area and length of the periodic spline through psi's cubic-root zero contour (None: not one contour).
+
+    The spline, not the polygon of its vertices: the polygon's chords cut off a relative
+    ``O((h kappa)^2)`` that jumps whenever the contour crosses a grid node (a vertex appears or goes);
+    the spline's area moves smoothly with psi (:func:`~fem_cell.fe.meshing.boundary_moments`).
+    """
+    cs = contour_set(psi, grid)
+    if cs.n_components != 1 or cs.n_holes:
+        return None
+    rb = resample_polygon(refine_contour(cs.polygons[0], psi, grid), grid.h, thin=0.25 * grid.h)
+    return boundary_moments(rb)[0], rb.length
+
+
 class LevelSetMotion:
     """Extension, transport and reinitialisation of psi on the background grid.
 
@@ -67,11 +84,16 @@ class LevelSetMotion:
         ``C2`` and whether the curvature term is on.
     semi_implicit : bool
         Move the curvature term by the semi-implicit step (else it is part of the extended speed).
+    transport : {"weno5", "eno2"}
+        The one-sided differences of the Godunov transport (:data:`fem_cell.levelset.advect.SCHEMES`).
     """
 
-    def __init__(self, params: ModelParams, semi_implicit: bool):
+    def __init__(self, params: ModelParams, semi_implicit: bool, transport: str = "eno2"):
+        if transport not in SCHEMES:
+            raise ValueError(f"transport must be one of {SCHEMES}, got {transport!r}")
         self.params = params
         self.semi_implicit = bool(semi_implicit)
+        self.transport = transport
         self._si: dict[float, SemiImplicitCurvature] = {}
 
     @property
@@ -104,13 +126,14 @@ class LevelSetMotion:
         """
         band = NarrowBand(grid, REINIT_BAND)
         blk = band.block(psi)
-        return band.move(psi, blk, Vg[blk.slices], dt, self.params.C2 if self.curvature_step else 0.0)
+        return band.move(psi, blk, Vg[blk.slices], dt, self.params.C2 if self.curvature_step else 0.0,
+                         self.transport)
 
     def _rate(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
         """The explicit rate: ``C2 kappa |grad psi| - Vg |grad psi|`` (semi-implicit) or ``-Vg |grad psi|``."""
         if self.curvature_step:
-            return self._curvature(grid, dt).explicit_rhs(psi, Vg)
-        return normal_rhs(psi, Vg, grid.h)
+            return self._curvature(grid, dt).explicit_rhs(psi, Vg, self.transport)
+        return normal_rhs(psi, Vg, grid.h, self.transport)
 
     def predict(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> Predicted:
         """Heun's predictor ``psi* = psi^n + (I - dt C2 L)^{-1} dt E(psi^n)`` (no preconditioner without it)."""
@@ -130,10 +153,27 @@ class LevelSetMotion:
             return pred.psi + self._curvature(grid, dt).solve(heun - pred.psi)
         return heun
 
-    def reinit(self, psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
+    def reinit(self, psi: NDArray[np.float64], h: float, contour: str = "linear") -> NDArray[np.float64]:
         """Reinitialise in the band, then clamp ``|psi| <= REINIT_BAND h`` beyond it.
 
         psi beyond the band is flat and does not move; the clamp keeps those values of the right sign
-        and harmless when the interface comes near.
+        and harmless when the interface comes near. The reinitialisation keeps the area of psi's piecewise
+        linear interpolant, which is the area of the linear-root contour; with ``contour = "cubic"`` the
+        mesh is built on the cubic-root contour, whose area the change of shape of psi around the interface
+        moves by ``O(h^2)``, so a constant shift then restores that contour's area (a Newton and a secant
+        step on ``A(psi + c)``, ``dA/dc = -P`` for ``|grad psi| = 1``; :func:`cubic_contour_area`).
         """
-        return NarrowBand(Grid(0.0, 0.0, h, *psi.shape), REINIT_BAND).reinit(psi)
+        grid = Grid(0.0, 0.0, h, *psi.shape)
+        out = NarrowBand(grid, REINIT_BAND).reinit(psi)
+        if contour == "cubic":
+            before, after = cubic_contour_area(psi, grid), cubic_contour_area(out, grid)
+            if before is None or after is None:
+                return out
+            # Newton's step with dA/dc = -P, then a secant step: |grad psi| is 1 only to the reinitialisation's
+            # accuracy near the interface, which leaves about 2 % of the change after the first
+            c = (after[0] - before[0]) / after[1]
+            shifted = cubic_contour_area(out + c, grid)
+            if shifted is not None and shifted[0] != after[0]:
+                c *= (after[0] - before[0]) / (after[0] - shifted[0])
+            out = out + c
+        return out

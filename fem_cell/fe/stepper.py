@@ -54,13 +54,13 @@ from ..levelset.grid import Grid
 from ..levelset.window import recenter
 from ..model import area_rate, mass_rate, protrusion_coefficients
 from ..scene import SCHEMA, Scene, check_fe_mesh_size, options_from_section
-from ..shapes import polygon_area, polygon_centroid, polygon_perimeter
+from ..shapes import polygon_centroid, polygon_perimeter
 from ..stages import StageTimer
 from .actin import ActinSolver, NewtonInfo
 from .boundary import (BoundarySample, BoundarySpeed, BoundaryValues, boundary_geometry, boundary_speed, cell_contour,
                        flux_on_boundary, project_onto, sample_boundary)
 from .flux import BoundaryFlux
-from .meshing import ResampledBoundary, mesh_polygon, resample_polygon
+from .meshing import ResampledBoundary, boundary_moments, mesh_polygon, resample_polygon
 from .motion import REINIT_BAND, LevelSetMotion, Predicted
 from .timestep import MAX_HALVINGS, StepControl
 from .transfer import TransferInfo
@@ -95,6 +95,8 @@ class FEOptions:
     newton_max_it: int
     coupling: str
     outside: str
+    transport: str
+    contour: str
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "FEOptions":
@@ -207,11 +209,12 @@ class FEStepper:
                                       max_it=o.newton_max_it, outside=o.outside)
         self.timer = StageTimer(STAGES)
         self.control = StepControl(o.cfl, self.h)
-        self.motion = LevelSetMotion(p, o.semi_implicit)
+        self.motion = LevelSetMotion(p, o.semi_implicit, o.transport)
         self.record: StepRecord | None = None
         self._loaded_contour = np.zeros((0, 2))  # the mesh contour of a checkpoint (load_state)
         self._newton_last: NewtonInfo | None = None
         self._contour_cache: tuple[int, NDArray[np.float64]] | None = None
+        self._resampled_cache: tuple[NDArray[np.float64], ResampledBoundary] | None = None
         self._diag_prev: tuple[float, float] | None = None  # (t, area) of the previous diagnostics
         self._mesh_prev: tuple[float, float] | None = None  # (area, mass) of the previous accepted b
         self._flux_start: FluxAtStart | None = None  # b = b0 at t = 0 has no flux
@@ -245,7 +248,7 @@ class FEStepper:
         with timer("contour"):
             poly = self._contour()
         with timer("mesh"):
-            rb = resample_polygon(poly, self.opts.mesh_size, thin=0.25 * self.h)
+            rb = self._resampled(poly)
         sample = sample_boundary(rb, self.h)
         if self.opts.coupling == "second":
             step_dt, psi = self._heun_step(dt, sample)
@@ -255,7 +258,7 @@ class FEStepper:
         self.steps += 1
         if self.steps % self.opts.reinit_every == 0:
             with timer("reinit"):
-                psi = self.motion.reinit(psi, self.h)
+                psi = self.motion.reinit(psi, self.h, self.opts.contour)
         if self.solver is not None:
             self.solver.advance_levels()
         self.psi = psi
@@ -314,7 +317,7 @@ class FEStepper:
             pred = self.motion.predict(self.grid, self.psi, Vg0, dt)
         self._check_finite(pred.psi, dt)
         with timer("contour"):
-            poly = cell_contour(pred.psi, self.grid, self.t + dt, self.steps + 1)
+            poly = cell_contour(pred.psi, self.grid, self.t + dt, self.steps + 1, self.opts.contour)
         with timer("mesh"):
             rb = resample_polygon(poly, self.opts.mesh_size, thin=0.25 * self.h)
         sample = sample_boundary(rb, self.h)
@@ -341,7 +344,7 @@ class FEStepper:
             "method.fe.mesh_size", t=self.t, step=self.steps)
 
     def diagnostics(self) -> dict[str, float]:
-        """Area, perimeter and centroid of the zero-contour polygon of psi at :attr:`t`, and the balances.
+        """Area, perimeter and centroid of the boundary spline of psi's zero contour at :attr:`t`, and the balances.
 
         Extra keys: ``area_subcell`` (from psi), ``dt``, ``cells``,
         ``newton_its``, ``mass`` (integral of b on the mesh), ``flux_integral``
@@ -353,11 +356,12 @@ class FEStepper:
         ``b0 dA``).
         """
         with self.timer("diagnostics"):
-            poly = self._contour()
-            area = polygon_area(poly)
-            xc, yc = polygon_centroid(poly)
+            # the domain the mesh is built on: the boundary spline (its polygon's chords cut a relative
+            # O((mesh_size kappa)^2) off the area)
+            rb = self._resampled(self._contour())
+            area, xc, yc = boundary_moments(rb)
             d: dict[str, float | None] = {
-                "area": area, "perimeter": polygon_perimeter(poly), "xc": float(xc), "yc": float(yc),
+                "area": area, "perimeter": rb.length, "xc": float(xc), "yc": float(yc),
                 "area_subcell": area_subcell(self.psi, self.grid),
             }
             r = self.record
@@ -485,9 +489,19 @@ class FEStepper:
     def _contour(self) -> NDArray[np.float64]:
         if self._contour_cache is not None and self._contour_cache[0] == id(self.psi):
             return self._contour_cache[1]
-        poly = cell_contour(self.psi, self.grid, self.t, self.steps)
+        poly = cell_contour(self.psi, self.grid, self.t, self.steps, self.opts.contour)
         self._contour_cache = (id(self.psi), poly)
+        self._resampled_cache = None
         return poly
+
+    def _resampled(self, poly: NDArray[np.float64]) -> ResampledBoundary:
+        """The boundary spline of psi's contour ``poly`` at the mesh size (the mesh's; kept for the next step)."""
+        c = self._resampled_cache
+        if c is not None and c[0] is poly:
+            return c[1]
+        rb = resample_polygon(poly, self.opts.mesh_size, thin=0.25 * self.h)
+        self._resampled_cache = (poly, rb)
+        return rb
 
     def _remesh(self, rb: ResampledBoundary) -> TransferInfo | None:
         """Mesh ``rb`` and move b onto it (nothing without the flux term)."""

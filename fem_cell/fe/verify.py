@@ -183,13 +183,15 @@ def _flux_free_circle(h: float, T: float, fe: dict, dt: float | None = None):
     return st, sol.y[0, -1], sol.y[1, -1], time.perf_counter() - start
 
 
-def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5) -> tuple[float, float, int, float]:
+def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5, fe: dict | None = None
+                            ) -> tuple[float, float, int, float]:
     """The FE stepper on the flux-free circle (R0 = 0.5) against the ODE.
 
     Returns ``(|R - R_ode|, |xc - xc_ode|, steps, seconds)`` at ``T``, with
-    ``R = sqrt(area / pi)`` of the zero-contour polygon.
+    ``R = sqrt(area / pi)`` of the zero-contour polygon. ``fe``: further ``[method.fe]`` keys
+    (e.g. ``{"transport": "eno2", "contour": "linear"}``, the paper's level set).
     """
-    st, R_ode, x_ode, sec = _flux_free_circle(h, T, {"cfl": cfl})
+    st, R_ode, x_ode, sec = _flux_free_circle(h, T, {"cfl": cfl, **(fe or {})})
     d = st.diagnostics()
     return abs(math.sqrt(d["area"] / math.pi) - R_ode), abs(d["xc"] - x_ode), st.steps, sec
 
@@ -409,6 +411,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--balances", action="store_true",
                     help="only the run-time balances of the pipeline with b against h (the FE stepper tests' bounds)")
     ap.add_argument("--disks", action="store_true", help="only the disk tables (at rest, and shrinking)")
+    ap.add_argument("--paper-level-set", action="store_true",
+                    help="the flux-free circle with the paper's level set (ENO2 transport, linear contour roots)")
     args = ap.parse_args(argv)
     if args.balances:
         print(balance_tables())
@@ -429,7 +433,7 @@ def main(argv: list[str] | None = None) -> None:
         print(time_tables())
         return
     if not args.disks:
-        flux_free_table(args.quick)
+        flux_free_table(args.quick, PAPER_LEVEL_SET if args.paper_level_set else None)
     if args.circle_only:
         return
     for label, deg, order in STEADY_CASES:
@@ -443,13 +447,18 @@ def main(argv: list[str] | None = None) -> None:
         print()
 
 
-def flux_free_table(quick: bool = False) -> None:
-    """Print the flux-free circle's table (drop the finest level with ``quick``)."""
-    print("**Flux-free circle through the FE stepper, T = 0.2, cfl = 0.5, vs the ODE**\n")
+#: The ``[method.fe]`` keys of the paper's level set: ENO2 transport, marching squares' linear contour roots.
+PAPER_LEVEL_SET = {"transport": "eno2", "contour": "linear"}
+
+
+def flux_free_table(quick: bool = False, fe: dict | None = None) -> None:
+    """Print the flux-free circle's table (drop the finest level with ``quick``; ``fe``: further keys)."""
+    keys = f", {', '.join(f'{k} = {v}' for k, v in fe.items())}" if fe else ""
+    print(f"**Flux-free circle through the FE stepper, T = 0.2, cfl = 0.5{keys}, vs the ODE**\n")
     print("| h | steps | err R | rate | err xc | rate | s |\n|---|---|---|---|---|---|---|")
     prev = None
     for h in FLUX_FREE_HS[:-1] if quick else FLUX_FREE_HS:
-        eR, ex, n, sec = flux_free_circle_errors(h)
+        eR, ex, n, sec = flux_free_circle_errors(h, fe=fe)
         rR = f"{math.log(prev[1] / eR) / math.log(prev[0] / h):.2f}" if prev else ""
         rx = f"{math.log(prev[2] / ex) / math.log(prev[0] / h):.2f}" if prev else ""
         print(f"| 1/{round(1 / h)} | {n} | {eR:.3e} | {rR} | {ex:.3e} | {rx} | {sec:.1f} |")

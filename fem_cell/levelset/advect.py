@@ -9,14 +9,15 @@ over the step):
   ``(u_{i+1,j} + u_{i,j})/2`` and the ENO choice ``M(a, b)`` (the argument of
   smaller modulus).
 * ``psi_t + V |grad psi| = 0`` (:func:`advect_normal`): Godunov's Hamiltonian
-  on the second-order ENO one-sided differences
-  ``D^{-/+} psi = (+/-)(psi_{i(+1)} - psi_{i(-1)})/h (+/-) (h/2) M(D^2 psi_{i-1(i)}, D^2 psi_{i(+1)})``
-  (Osher & Fedkiw 2003, ch. 3 and 6).
+  on one-sided differences ``D^{-/+} psi``, either the second-order ENO ones
+  ``(+/-)(psi_{i(+1)} - psi_{i(-1)})/h (+/-) (h/2) M(D^2 psi_{i-1(i)}, D^2 psi_{i(+1)})``
+  (``scheme="eno2"``, the paper's order) or the fifth-order WENO ones of Jiang & Peng (2000)
+  (``scheme="weno5"``: three third-order stencils weighted by their smoothness, Osher & Fedkiw
+  2003, sec. 3.4; the FE default, whose transport error is then below its other errors).
 
 Grid edge: constant extrapolation, i.e. ghost nodes that copy the edge node
 (``psi_{-1} = psi_0``), so no information enters from outside the grid.
-Kernels are compiled with numba; one Heun step at 180 x 90 cells takes
-about 0.3 ms (``benchmarks/bench_levelset.py``, ``docs/levelset.md``).
+Kernels are compiled with numba (costs per call: ``benchmarks/bench_levelset.py``, ``docs/levelset.md``).
 """
 
 from __future__ import annotations
@@ -27,7 +28,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["eno2_rhs", "advect_eno2", "normal_rhs", "advect_normal", "godunov_norm", "cfl_dt"]
+__all__ = ["eno2_rhs", "advect_eno2", "normal_rhs", "advect_normal", "godunov_norm", "cfl_dt", "SCHEMES"]
+
+#: The one-sided differences of the normal-motion Hamiltonian (``scheme`` of :func:`godunov_norm`).
+SCHEMES = ("eno2", "weno5")
 
 
 @njit(cache=True, inline="always")
@@ -116,6 +120,58 @@ def _godunov(psi, s, h, out):  # pragma: no cover - compiled
             out[i, j] = math.sqrt(gx + gy)
 
 
+@njit(cache=True, inline="always")
+def _weno5(v1, v2, v3, v4, v5):  # pragma: no cover - compiled
+    """WENO5 value of a one-sided derivative from five consecutive differences (upwind first)."""
+    s1 = 13.0 / 12.0 * (v1 - 2.0 * v2 + v3) ** 2 + 0.25 * (v1 - 4.0 * v2 + 3.0 * v3) ** 2
+    s2 = 13.0 / 12.0 * (v2 - 2.0 * v3 + v4) ** 2 + 0.25 * (v2 - v4) ** 2
+    s3 = 13.0 / 12.0 * (v3 - 2.0 * v4 + v5) ** 2 + 0.25 * (3.0 * v3 - 4.0 * v4 + v5) ** 2
+    # Osher & Fedkiw's scaled epsilon: the weights stay ideal where psi is smooth at any scale
+    eps = 1e-6 * max(v1 * v1, v2 * v2, v3 * v3, v4 * v4, v5 * v5) + 1e-99
+    a1 = 0.1 / (s1 + eps) ** 2
+    a2 = 0.6 / (s2 + eps) ** 2
+    a3 = 0.3 / (s3 + eps) ** 2
+    return (a1 * (2.0 * v1 - 7.0 * v2 + 11.0 * v3) + a2 * (-v2 + 5.0 * v3 + 2.0 * v4)
+            + a3 * (2.0 * v3 + 5.0 * v4 - v5)) / (6.0 * (a1 + a2 + a3))
+
+
+@njit(cache=True)
+def _godunov_weno5(psi, s, h, out):  # pragma: no cover - compiled
+    """out = Godunov |grad psi| upwinded for motion with the sign of s (WENO5 one-sided differences)."""
+    nx, ny = psi.shape
+    for i in range(nx):
+        i0, i1, i2 = max(i - 3, 0), max(i - 2, 0), max(i - 1, 0)
+        i4, i5, i6 = min(i + 1, nx - 1), min(i + 2, nx - 1), min(i + 3, nx - 1)
+        for j in range(ny):
+            j0, j1, j2 = max(j - 3, 0), max(j - 2, 0), max(j - 1, 0)
+            j4, j5, j6 = min(j + 1, ny - 1), min(j + 2, ny - 1), min(j + 3, ny - 1)
+            p = psi[i, j]
+            # the six differences psi_{k+1} - psi_k around i (x) and j (y), k = i-3 .. i+2
+            x0, x1, x2 = psi[i1, j] - psi[i0, j], psi[i2, j] - psi[i1, j], p - psi[i2, j]
+            x3, x4, x5 = psi[i4, j] - p, psi[i5, j] - psi[i4, j], psi[i6, j] - psi[i5, j]
+            y0, y1, y2 = psi[i, j1] - psi[i, j0], psi[i, j2] - psi[i, j1], p - psi[i, j2]
+            y3, y4, y5 = psi[i, j4] - p, psi[i, j5] - psi[i, j4], psi[i, j6] - psi[i, j5]
+            a = _weno5(x0, x1, x2, x3, x4) / h
+            b = _weno5(x5, x4, x3, x2, x1) / h
+            cc = _weno5(y0, y1, y2, y3, y4) / h
+            d = _weno5(y5, y4, y3, y2, y1) / h
+            if s[i, j] >= 0.0:
+                gx = max(max(a, 0.0) ** 2, min(b, 0.0) ** 2)
+                gy = max(max(cc, 0.0) ** 2, min(d, 0.0) ** 2)
+            else:
+                gx = max(min(a, 0.0) ** 2, max(b, 0.0) ** 2)
+                gy = max(min(cc, 0.0) ** 2, max(d, 0.0) ** 2)
+            out[i, j] = math.sqrt(gx + gy)
+
+
+def _kernel(scheme: str):
+    if scheme == "eno2":
+        return _godunov
+    if scheme == "weno5":
+        return _godunov_weno5
+    raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+
+
 def _as_field(a, shape, name):
     a = np.asarray(a, dtype=float)
     if a.ndim == 0:
@@ -170,38 +226,40 @@ def advect_eno2(psi: NDArray[np.float64], U1, U2, h: float, dt: float) -> NDArra
     return psi + (0.5 * dt) * (l0 + l1)
 
 
-def godunov_norm(psi: NDArray[np.float64], V, h: float) -> NDArray[np.float64]:
-    """Godunov ``|grad psi|`` (ENO2 one-sided differences) upwinded for motion with speed sign ``sign(V)``."""
+def godunov_norm(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2") -> NDArray[np.float64]:
+    """Godunov ``|grad psi|`` upwinded for motion with speed sign ``sign(V)``.
+
+    ``scheme`` (:data:`SCHEMES`): the one-sided differences, ENO2 (second order) or WENO5 (fifth
+    order where psi is smooth).
+    """
+    kernel = _kernel(scheme)
     psi = _check_psi(psi)
     v = _as_field(V, psi.shape, "V")
     out = np.empty_like(psi)
-    _godunov(psi, v, float(h), out)
+    kernel(psi, v, float(h), out)
     return out
 
 
-def normal_rhs(psi: NDArray[np.float64], V, h: float) -> NDArray[np.float64]:
+def normal_rhs(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2") -> NDArray[np.float64]:
     """``-V |grad psi|`` with Godunov upwinding (the right-hand side of :func:`advect_normal`)."""
-    psi = _check_psi(psi)
-    v = _as_field(V, psi.shape, "V")
-    out = np.empty_like(psi)
-    _godunov(psi, v, float(h), out)
-    return -v * out
+    return -_as_field(V, np.shape(psi), "V") * godunov_norm(psi, V, h, scheme)
 
 
-def advect_normal(psi: NDArray[np.float64], V, h: float, dt: float) -> NDArray[np.float64]:
+def advect_normal(psi: NDArray[np.float64], V, h: float, dt: float, scheme: str = "eno2") -> NDArray[np.float64]:
     """One Heun step of ``psi_t + V |grad psi| = 0`` (motion with normal speed ``V``, outward positive).
 
-    ``V`` (nodes, or a scalar) is frozen over the step. Stable for
-    ``dt <= cfl_dt(h, max|V|)``.
+    ``V`` (nodes, or a scalar) is frozen over the step; ``scheme`` as in :func:`godunov_norm`. Stable
+    for ``dt <= cfl_dt(h, max|V|)``.
     """
+    kernel = _kernel(scheme)
     psi = _check_psi(psi)
     v = _as_field(V, psi.shape, "V")
     h = float(h)
     g = np.empty_like(psi)
-    _godunov(psi, v, h, g)
+    kernel(psi, v, h, g)
     l0 = -v * g
     star = psi + dt * l0
-    _godunov(star, v, h, g)
+    kernel(star, v, h, g)
     return psi + (0.5 * dt) * (l0 - v * g)
 
 

@@ -135,14 +135,15 @@ class NarrowBand:
             out[ii, jj] = closest_point_values(q, points, values)
         return out
 
-    def move(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], dt: float, C2: float = 0.0
-             ) -> NDArray[np.float64]:
+    def move(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], dt: float, C2: float = 0.0,
+             transport: str = "eno2") -> NDArray[np.float64]:
         """psi after one step of ``psi_t + V |grad psi| = 0`` (``V`` on the block, from :meth:`extend`), then
         the curvature motion ``psi_t = C2 kappa |grad psi|`` (semi-implicit) when ``C2 > 0`` (Lie splitting).
 
-        Returns a new array; outside ``blk`` it is ``psi`` (clamped).
+        ``transport``: the scheme of :func:`~fem_cell.levelset.advect.advect_normal`. Returns a new array;
+        outside ``blk`` it is ``psi`` (clamped).
         """
-        moved = advect_normal(psi[blk.slices], V, self.grid.h, dt)
+        moved = advect_normal(psi[blk.slices], V, self.grid.h, dt, transport)
         if C2 > 0.0:
             outer = blk.widened(si_margin(dt * C2 / self.grid.h**2), self.grid.shape)
             work = psi[outer.slices].copy()

@@ -8,6 +8,14 @@ duplicate vertices, orients every polygon with ``psi < 0`` on its left
 enclosed area, largest first. :func:`contour_set` also reports the number of
 components and holes (a topology change shows up there) and whether a
 contour runs into the grid edge (the cell left the grid).
+
+Linear interpolation puts the vertices of a curved contour ``O(h^2 kappa)`` off
+it, and on a convex cell all on the same side: a signed distance is convex
+along a grid line through a convex cell, so its chord's root lies inside, and
+the polygon's area is biased low by a relative ``O((h kappa)^2)``.
+:func:`refine_contour` moves each vertex along its grid line to the root of
+the cubic through the four nearest nodes there, which is fourth order
+(``tests/test_levelset_contour.py``).
 """
 
 from __future__ import annotations
@@ -20,7 +28,11 @@ from skimage import measure
 
 from .grid import Grid
 
-__all__ = ["ContourSet", "contour_set", "zero_contours", "polygon_signed_area"]
+__all__ = ["ContourSet", "contour_set", "zero_contours", "polygon_signed_area", "refine_contour", "CONTOUR_RULES"]
+
+#: How the vertices of the zero contour are placed on their grid edges: ``"linear"`` (marching
+#: squares' root of the linear interpolant) or ``"cubic"`` (:func:`refine_contour`).
+CONTOUR_RULES = ("cubic", "linear")
 
 
 class ContourSet(NamedTuple):
@@ -125,3 +137,52 @@ def zero_contours(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") 
     :func:`contour_set` for the component count and the ``edge`` option.
     """
     return contour_set(psi, grid, edge=edge).polygons
+
+
+def refine_contour(poly: NDArray[np.float64], psi: NDArray[np.float64], grid: Grid) -> NDArray[np.float64]:
+    """The vertices of a marching-squares polygon moved to the root of the cubic along their grid edge.
+
+    Each vertex of :func:`contour_set` lies on a grid edge between two nodes of opposite sign. Along
+    that grid line the cubic through the nodes ``k-1, k, k+1, k+2`` (``k, k+1`` the edge's ends) has
+    one root in the edge for smooth psi; three Newton steps from the linear root find it. A vertex
+    whose Newton iterate leaves the edge, or whose cubic does not change sign there (psi not smooth
+    at the grid scale), keeps its linear root.
+
+    Parameters
+    ----------
+    poly : (N, 2) array
+        Vertices from :func:`contour_set` (on grid edges, off the grid's border).
+    psi : (nx, ny) array
+    grid : Grid
+
+    Returns
+    -------
+    (N, 2) ndarray
+        The moved vertices, in the same order.
+    """
+    grid.check(psi, "psi")
+    poly = np.asarray(poly, dtype=float)
+    u = (poly[:, 0] - grid.x0) / grid.h
+    v = (poly[:, 1] - grid.y0) / grid.h
+    vertical = np.abs(u - np.rint(u)) <= np.abs(v - np.rint(v))  # on a line x = const: y moves
+    out = poly.copy()
+    for mask, fixed, free, n_free, col in ((vertical, u, v, grid.ny, 1), (~vertical, v, u, grid.nx, 0)):
+        if not mask.any():
+            continue
+        line = np.rint(fixed[mask]).astype(int)
+        k = np.clip(np.floor(free[mask]).astype(int), 1, n_free - 3)
+        nodes = k[:, None] + np.arange(-1, 3)
+        f = psi[line[:, None], nodes] if col == 1 else psi[nodes, line[:, None]]
+        f0, f1, f2, f3 = f.T
+        # the Lagrange cubic through (-1, f0), (0, f1), (1, f2), (2, f3), as c0 + c1 x + c2 x^2 + c3 x^3
+        c1 = -f0 / 3.0 - f1 / 2.0 + f2 - f3 / 6.0
+        c2 = 0.5 * (f0 + f2) - f1
+        c3 = (f3 - f0) / 6.0 + 0.5 * (f1 - f2)
+        x0 = free[mask] - k
+        x = x0.copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for _ in range(3):
+                x = x - (f1 + x * (c1 + x * (c2 + x * c3))) / (c1 + x * (2.0 * c2 + 3.0 * c3 * x))
+        good = np.isfinite(x) & (x >= 0.0) & (x <= 1.0) & (f1 * f2 <= 0.0)
+        out[mask, col] = np.where(good, (grid.x0 if col == 0 else grid.y0) + (k + x) * grid.h, poly[mask, col])
+    return out

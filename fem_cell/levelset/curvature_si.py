@@ -222,13 +222,16 @@ class SemiImplicitCurvature:
         self.scheme = scheme
         self._solver = HelmholtzSolver(grid.shape, grid.h, self.dt * self.C2)
 
-    def explicit_rhs(self, psi: NDArray[np.float64], V_rest=None) -> NDArray[np.float64]:
-        """``C2 kappa |grad psi| - V_rest |grad psi|`` (central / Godunov ENO2), the explicit part."""
+    def explicit_rhs(self, psi: NDArray[np.float64], V_rest=None, transport: str = "eno2") -> NDArray[np.float64]:
+        """``C2 kappa |grad psi| - V_rest |grad psi|`` (central differences / Godunov), the explicit part.
+
+        ``transport``: the one-sided differences of the Godunov term (:data:`~fem_cell.levelset.advect.SCHEMES`).
+        """
         g = self.grid
         rhs = self.C2 * kappa_grad_norm(psi, g.h)
         if V_rest is not None:
             v = np.broadcast_to(np.asarray(V_rest, dtype=float), g.shape)
-            rhs = rhs - v * godunov_norm(psi, v, g.h)
+            rhs = rhs - v * godunov_norm(psi, v, g.h, transport)
         return rhs
 
     def solve(self, r: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -205,9 +205,10 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
     FE mesh size 1.5 h (0.05 at the paper's h = 1/30); ``cfl`` is the FE
     step's advective CFL number; FD runs at its stability-bound step.
     """
-    def fe(coupling: str, h: float, cfl: float, degree: int = 1) -> dict[str, Any]:
+    def fe(coupling: str, h: float, cfl: float, degree: int = 1, **level_set: str) -> dict[str, Any]:
         return {"method.name": "fe", "grid.h": h, "method.fe.mesh_size": 1.5 * h, "method.fe.cfl": cfl,
-                "method.fe.degree": degree, "method.fe.curved": degree == 2, COUPLING_KEY: coupling}
+                "method.fe.degree": degree, "method.fe.curved": degree == 2, COUPLING_KEY: coupling,
+                **{f"method.fe.{k}": v for k, v in level_set.items()}}
 
     if quick:
         return [("FE P1 first order", "fe", 0.1, fe("first", 0.1, 0.5)),
@@ -219,6 +220,9 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
             rows.append((f"FE P1 {coupling} order, h = 1/30", "fe", 1 / 30, fe(coupling, 1 / 30, cfl)))
     for h in (1 / 20, 1 / 40):
         rows.append(("FE P1 second order, cfl 0.5", "fe", h, fe("second", h, 0.5)))
+    # the level set of the paper (ENO2 transport, linear contour roots) under the same FE step
+    rows.append(("FE P1 second order, ENO2 + linear contour", "fe", 1 / 30,
+                 fe("second", 1 / 30, 0.5, transport="eno2", contour="linear")))
     for cfl in (0.5, 0.25):
         rows.append(("FE P2 curved second order, h = 1/30", "fe", 1 / 30, fe("second", 1 / 30, cfl, degree=2)))
     for h in (1 / 15, 1 / 30, 1 / 45):
