@@ -153,19 +153,21 @@ class LevelSetMotion:
             return pred.psi + self._curvature(grid, dt).solve(heun - pred.psi)
         return heun
 
-    def reinit(self, psi: NDArray[np.float64], h: float, contour: str = "linear") -> NDArray[np.float64]:
+    def reinit(self, psi: NDArray[np.float64], h: float, area: str = "subcell") -> NDArray[np.float64]:
         """Reinitialise in the band, then clamp ``|psi| <= REINIT_BAND h`` beyond it.
 
         psi beyond the band is flat and does not move; the clamp keeps those values of the right sign
-        and harmless when the interface comes near. The reinitialisation keeps the area of psi's piecewise
-        linear interpolant, which is the area of the linear-root contour; with ``contour = "cubic"`` the
-        mesh is built on the cubic-root contour, whose area the change of shape of psi around the interface
-        moves by ``O(h^2)``, so a constant shift then restores that contour's area (a Newton and a secant
-        step on ``A(psi + c)``, ``dA/dc = -P`` for ``|grad psi| = 1``; :func:`cubic_contour_area`).
+        and harmless when the interface comes near. ``area = "subcell"``: the reinitialisation keeps the
+        area of psi's piecewise linear interpolant (the linear-root contour's), and so moves the zero set
+        itself by ``O(h^2)`` where ``|grad psi|`` was not 1; ``"contour"``: a constant shift then restores
+        the area of the spline through the cubic-root contour, the zero set's to ``O(h^4)`` (a Newton and a
+        secant step on ``A(psi + c)``, ``dA/dc = -P`` for ``|grad psi| = 1``; :func:`cubic_contour_area`).
         """
+        if area not in ("subcell", "contour"):
+            raise ValueError(f"area must be 'subcell' or 'contour', got {area!r}")
         grid = Grid(0.0, 0.0, h, *psi.shape)
         out = NarrowBand(grid, REINIT_BAND).reinit(psi)
-        if contour == "cubic":
+        if area == "contour":
             before, after = cubic_contour_area(psi, grid), cubic_contour_area(out, grid)
             if before is None or after is None:
                 return out

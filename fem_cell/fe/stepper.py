@@ -97,6 +97,7 @@ class FEOptions:
     outside: str
     transport: str
     contour: str
+    reinit_area: str
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "FEOptions":
@@ -258,7 +259,7 @@ class FEStepper:
         self.steps += 1
         if self.steps % self.opts.reinit_every == 0:
             with timer("reinit"):
-                psi = self.motion.reinit(psi, self.h, self.opts.contour)
+                psi = self.motion.reinit(psi, self.h, self.opts.reinit_area)
         if self.solver is not None:
             self.solver.advance_levels()
         self.psi = psi

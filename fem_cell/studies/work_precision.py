@@ -223,6 +223,8 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
     # the level set of the paper (ENO2 transport, linear contour roots) under the same FE step
     rows.append(("FE P1 second order, ENO2 + linear contour", "fe", 1 / 30,
                  fe("second", 1 / 30, 0.5, transport="eno2", contour="linear")))
+    rows.append(("FE P1 second order, reinit keeps the contour area", "fe", 1 / 30,
+                 fe("second", 1 / 30, 0.5, reinit_area="contour")))
     for cfl in (0.5, 0.25):
         rows.append(("FE P2 curved second order, h = 1/30", "fe", 1 / 30, fe("second", 1 / 30, cfl, degree=2)))
     for h in (1 / 15, 1 / 30, 1 / 45):
