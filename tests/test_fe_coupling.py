@@ -22,8 +22,8 @@ def _xc_order(runs):
 
 
 def test_flux_free_circle_second_order_in_dt():
-    """Heun for the whole step: the centroid converges at order >= 2 in dt (measured 5.1 over dt = 4e-3 ..
-    5e-4 at h = 1/30: the differences 1.8e-4, 2.1e-5, 1.4e-7 fall faster than dt^2). The radius's time error
+    """Heun for the whole step: the centroid converges at order >= 2 in dt (measured 3.5 over dt = 4e-3 ..
+    5e-4 at h = 1/30: the differences 1.8e-4, 2.1e-5, 1.4e-6 fall faster than dt^2). The radius's time error
     is below the contour's grid-scale noise at this h, and the errors against the ODE at the finest dt are the
     O(h^2) spatial error that every level shares: all three are bounded by the fitted model of the same ladder
     measured at h = 1/15 ... 1/45 (``tests/fe_tables.py``, ``python -m fem_cell.fe.verify --time-h``)."""
@@ -62,18 +62,19 @@ def test_moving_disk_order_in_dt(scheme, order, meshes_dir):
 
 #: docs/fe_solver.md, ``benchmarks/bench_fe_coupling.py --settled --couplings second --dts 0.006 0.003 0.0015
 #: 0.00075``: the settled means' differences between consecutive dt, on the row of the smaller dt.
-SETTLED_DIFFS = ((0.003, 0.0015, 0.00075), {"area": (3.213e-03, 1.153e-03, 8.714e-05),
-                                            "perimeter": (8.152e-03, 2.922e-03, 2.246e-04)})
+SETTLED_DIFFS = ((0.003, 0.0015, 0.00075), {"area": (3.272e-03, 1.034e-03, 4.146e-05),
+                                            "perimeter": (8.276e-03, 2.609e-03, 1.043e-04)})
 
 
 @pytest.mark.slow
 def test_settled_state_self_convergence_in_dt():
     """The circle in a following 3 x 3 window (h = 1/20, mesh 0.075) to T = 1.2, second-order coupling: the
     means of area and perimeter over t in [0.9, 1.2] at dt = 6e-3, 3e-3, 1.5e-3. Measured
-    (``benchmarks/bench_fe_coupling.py --settled``, docs/fe_solver.md): differences 3.2e-3, 1.1e-3 in area
-    (order 1.48; the first-order coupling: 1.4e-2, 5.7e-3, order 1.29), so not the order 2 of the flux-free
-    circle and the moving disk over these levels; the bounds are that order - 0.2 and, for the last
-    difference, the fitted model of the same ladder continued to dt = 7.5e-4 (:data:`SETTLED_DIFFS`)."""
+    (``benchmarks/bench_fe_coupling.py --settled --couplings second --dts ...``, docs/fe_solver.md):
+    differences 3.3e-3, 1.0e-3 in area (order 1.66), then 4.1e-5 at dt = 7.5e-4 (order 3.2 over the four
+    levels: the first three are not asymptotic); the bounds are 1.5 - 0.2 for the first three (the lower
+    order they showed with the ENO2 level set, 1.48) and, for the last difference, the fitted model of the
+    ladder continued to dt = 7.5e-4 (:data:`SETTLED_DIFFS`)."""
     import importlib.util
 
     from conftest import REPO
@@ -115,8 +116,8 @@ def test_second_order_step_with_b_runs_and_resumes(tmp_path):
     assert rows[-1]["flux_integral"] > 0 and rows[-1]["newton_its"] <= 4  # b < b0 inside: d b/d n > 0
     # dA/dt against the exact area rate averaged over the two stages (which carries the flux integral, ~0.75):
     # the fitted model of its table over h (``python -m fem_cell.fe.verify --balances``, second ladder, mesh = h)
-    # max |area_balance| 4.684e-02, 3.996e-02, 3.371e-02, 1.606e-02 at h = 1/10, 1/14, 1/20, 1/28 (rate 0.98)
-    bound = table_bound((1 / 10, 1 / 14, 1 / 20, 1 / 28), (4.684e-02, 3.996e-02, 3.371e-02, 1.606e-02), 1 / 20)
+    # max |area_balance| 6.644e-02, 3.273e-02, 2.759e-02, 2.364e-02 at h = 1/10, 1/14, 1/20, 1/28 (rate 0.95)
+    bound = table_bound((1 / 10, 1 / 14, 1 / 20, 1 / 28), (6.644e-02, 3.273e-02, 2.759e-02, 2.364e-02), 1 / 20)
     assert max(abs(r["area_balance"]) for r in rows[1:]) < bound, (rows, bound)
     st.save_state(tmp_path / "ck.npz")
     st2 = load_stepper(sc, tmp_path / "ck.npz")

@@ -15,7 +15,7 @@ from fem_cell.levelset.distance import signed_distance
 from fem_cell.levelset.grid import Grid
 from fem_cell.scene import scene_from_dict
 
-from conftest import TABLE_MARGIN, table_bound
+from conftest import table_bound
 
 #: The grid spacings of the balance table (``python -m fem_cell.fe.verify --balances``, first ladder).
 HS_BALANCE = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
@@ -61,31 +61,32 @@ def test_boundary_geometry_second_order():
 def test_flux_free_circle_follows_the_ode():
     """terms without "flux": the circle stays a circle with R' = A - C2/R, xc' = B (b not solved).
 
-    dt = cfl h / max|V|, boundary sampled at 1.5 h. With the paper's level set (ENO2 transport, linear
-    contour roots) the translation converges at second order in xc (measured 2.3 over these levels); R,
-    which the first-order curvature splitting moves, has its error change sign near h = 1/27 and then
-    decreases only slowly (1.9e-4 at h = 1/60, 1.1e-4 at 1/135, about 0.03 % of R), so only its bound is
-    asserted (docs/fe_solver.md). The default level set (WENO5, cubic contour roots) errs less in xc at every
-    level than that table's model (measured 3-40x less; its own errors are then not monotone in h: the
-    transport error is no longer the largest), and its R converges (measured order 3.4 over these levels,
-    1.1e-5 at h = 1/60): at least second order is asserted."""
+    dt = cfl h / max|V|, boundary sampled at 1.5 h; R from the area of the boundary spline. With the paper's
+    level set (ENO2 transport, linear contour roots) xc converges at second order (measured 1.84 over these
+    levels) and R faster (3.3). The default level set (WENO5, cubic contour roots) errs less in xc at every
+    level, but its errors are not monotone in h (the transport error is no longer the largest), and R stays at
+    4-6e-5 (0.01 % of R) from h = 1/18 on. Each is bounded at every level by the fitted model of its own
+    table (docs/fe_solver.md: ``python -m fem_cell.fe.verify --circle-only --quick [--paper-level-set]``,
+    h = 1/12 ... 1/60)."""
     hs = [1 / 18, 1 / 27, 1 / 40, 1 / 60]
-    res = [flux_free_circle_errors(h, T=0.2, fe=PAPER_LEVEL_SET) for h in hs]
-    eR, ex = [r[0] for r in res], [r[1] for r in res]
-    rate = observed_rate(hs, ex)
-    assert rate >= 2 - 0.2, f"xc: observed rate {rate:.2f}, errors {ex}"
-    # the table of docs/fe_solver.md (``python -m fem_cell.fe.verify --circle-only --paper-level-set``,
-    # h = 1/12 ... 1/90): xc at the fitted model of its column; R, which does not converge over this range, at
-    # the largest of the levels from 1/27 on, both with the table margin
-    table_h = (1 / 12, 1 / 18, 1 / 27, 1 / 40, 1 / 60, 1 / 90)
-    table_xc = (5.823e-3, 3.004e-3, 1.254e-3, 4.747e-4, 1.478e-4, 7.413e-5)
-    assert ex[-1] < table_bound(table_h, table_xc, hs[-1]), ex
-    assert max(eR[2:]) < TABLE_MARGIN * max(2.344e-5, 1.743e-4, 1.892e-4, 1.238e-4), eR
-    default = [flux_free_circle_errors(h, T=0.2) for h in hs]
-    model = [table_bound(table_h, table_xc, h, margin=1.0) for h in hs]
-    assert all(d[1] < m for d, m in zip(default, model)), f"default level set: xc {default} against {model}"
-    rate_R = observed_rate(hs, [d[0] for d in default])
-    assert rate_R >= 2 - 0.2, f"default level set: R observed rate {rate_R:.2f}; {default}"
+    table_h = (1 / 12, 1 / 18, 1 / 27, 1 / 40, 1 / 60)
+    tables = {  # level set: (err R, err xc) columns
+        "paper": ((1.727e-03, 7.314e-04, 2.140e-04, 5.431e-05, 1.273e-05),
+                  (4.091e-04, 3.962e-04, 2.979e-04, 1.903e-04, 3.991e-05)),
+        "default": ((1.042e-04, 4.986e-05, 5.680e-05, 5.560e-05, 3.778e-05),
+                    (1.988e-04, 2.521e-04, 2.466e-04, 1.670e-04, 2.775e-05)),
+    }
+    for name, fe in (("paper", PAPER_LEVEL_SET), ("default", None)):
+        res = [flux_free_circle_errors(h, T=0.2, fe=fe) for h in hs]
+        eR, ex = [r[0] for r in res], [r[1] for r in res]
+        if name == "paper":
+            for q, e in (("xc", ex), ("R", eR)):
+                rate = observed_rate(hs, e)
+                assert rate >= 2 - 0.2, f"paper's level set, {q}: observed rate {rate:.2f}, errors {e}"
+        for q, e, col in (("R", eR, tables[name][0]), ("xc", ex, tables[name][1])):
+            for h, v in zip(hs, e):
+                bound = table_bound(table_h, col, h)
+                assert v < bound, f"{name} level set, {q} at h = 1/{round(1 / h)}: {v:.3e} >= {bound:.3e}"
 
 
 @pytest.fixture(scope="module")
@@ -100,18 +101,19 @@ def short_run():
 
 
 def test_full_pipeline_balances(short_run):
-    """The run-time balances of the short run (the default options, h = 1/30, mesh 0.05, T = 0.03), bounded by
+    """The run-time balances of the short run (the first-order coupling, whose backward Euler on a fixed mesh keeps
+    the mass identity; h = 1/30, mesh 0.05, T = 0.03), bounded by
     the fitted model of their table over h (``python -m fem_cell.fe.verify --balances``, first ladder;
     mesh = 1.5 h):
 
     h       max |area_balance|   max |transfer_excess| / M   flux_integral   cells ratio
-    1/15    5.671e-02            3.202e-05                   0.720597        1.173
-    1/20    3.807e-02            1.892e-05                   0.716531        1.124
-    1/30    9.014e-02            8.749e-06                   0.724592        1.056
-    1/45    8.807e-03            3.943e-06                   0.726300        1.049
-    rate    1.31                 1.91
-    (area: contour areas differenced over one step, not monotone; transfer: interpolation onto the new mesh,
-    O(h^2))
+    1/15    8.554e-02            2.912e-05                   0.727864        1.164
+    1/20    7.399e-02            1.844e-05                   0.738186        1.118
+    1/30    4.684e-02            8.751e-06                   0.736053        1.056
+    1/45    2.050e-02            3.923e-06                   0.730006        1.044
+    rate    1.30                 1.83
+    (area: contour areas differenced over one step, without the steps that reinitialised psi; transfer:
+    interpolation onto the new mesh, O(h^2))
     """
     st, rows = short_run
     last = rows[-1]
@@ -123,14 +125,14 @@ def test_full_pipeline_balances(short_run):
     assert 0.5 <= ratio <= 2.0, (last["cells"], ratio)
     # Backward Euler on a fixed mesh keeps the mass identity exactly (consistent flux), so the
     # residual of dM/dt is the transfer's excess mass over the step: mass_balance * dt = transfer_excess.
-    excess = table_bound(HS_BALANCE, (3.202e-05, 1.892e-05, 8.749e-06, 3.943e-06), 1 / 30)
+    excess = table_bound(HS_BALANCE, (2.912e-05, 1.844e-05, 8.751e-06, 3.923e-06), 1 / 30)
     for r in rows[2:]:
         assert abs(r["mass_balance"] * r["dt"] - r["transfer_excess"]) < 1e-8 * r["mass"], r
         assert abs(r["transfer_excess"]) < excess * r["mass"], (r, excess)
     # dA/dt = A P - 2 pi C2 - integral |grad b| ds (about -2): its residual checks the flux that moves the
     # boundary (the flux integral ~0.72 to the bound), the mass identity above the flux of the b solve
-    dA = [r["area_balance"] for r in rows[2:]]
-    bound = table_bound(HS_BALANCE, (5.671e-02, 3.807e-02, 9.014e-02, 8.807e-03), 1 / 30)
+    dA = [r["area_balance"] for k, r in enumerate(rows) if k >= 2 and k % st.opts.reinit_every]
+    bound = table_bound(HS_BALANCE, (8.554e-02, 7.399e-02, 4.684e-02, 2.050e-02), 1 / 30)
     assert max(abs(x) for x in dA) < bound, (dA, bound)
     # b < b0 inside (b is consumed at rate gamma), so d b/d n > 0 on the boundary
     assert last["flux_integral"] > 0

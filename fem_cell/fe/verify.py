@@ -348,7 +348,8 @@ def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None
 
     ``coupling`` ``None``: the scene's default (``method.fe.coupling``), as are all other options but the mesh
     size. The first ``skip`` diagnostics rows are left out (the first has no balances; after the first step b
-    has not yet relaxed from b = b0), as the tests that use these tables do.
+    has not yet relaxed from b = b0), as the tests that use these tables do, and for the area balance the
+    steps that reinitialised psi.
     """
     from ..scene import scene_from_dict
     from .stepper import FEStepper
@@ -367,15 +368,18 @@ def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None
         rows.append(st.diagnostics())
     last = rows[-1]
     excess = [abs(r["transfer_excess"]) / r["mass"] for r in rows[skip:] if r["transfer_excess"] is not None]
-    return BalanceRun(h, mesh_size, st.steps, max(abs(r["area_balance"]) for r in rows[skip:]),
+    # a step that reinitialised psi also carries the reinitialisation's own change of the contour's area
+    # (method.fe.reinit_area), which area_rate does not include
+    moving = [r for k, r in enumerate(rows) if k >= skip and k % st.opts.reinit_every]
+    return BalanceRun(h, mesh_size, st.steps, max(abs(r["area_balance"]) for r in moving),
                       max(excess, default=math.nan), last["flux_integral"],
                       last["cells"] * math.sqrt(3) / 4 * mesh_size**2 / st.solver.area, time.perf_counter() - start)
 
 
 #: The balance ladders: (coupling, rows skipped, T, mesh_size / h, the grid spacings). The first is the FE
-#: stepper test's short run (the default options, h = 1/30, mesh 0.05, T = 0.03), the second the coupling test's
+#: stepper test's short run (first-order coupling, h = 1/30, mesh 0.05, T = 0.03), the second the coupling test's
 #: (second order, h = 1/20, mesh 0.05, T = 0.02).
-BALANCE_LADDERS = ((None, 2, 0.03, 1.5, (1 / 15, 1 / 20, 1 / 30, 1 / 45)),
+BALANCE_LADDERS = (("first", 2, 0.03, 1.5, (1 / 15, 1 / 20, 1 / 30, 1 / 45)),
                    ("second", 1, 0.02, 1.0, (1 / 10, 1 / 14, 1 / 20, 1 / 28)))
 
 
