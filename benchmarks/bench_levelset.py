@@ -66,6 +66,7 @@ def bench(h: float, repeat: int) -> dict[str, float]:
     r = {
         "advect_eno2 (paper, Heun)": timeit(lambda: advect_eno2(psi, U1, U2, h, dt), repeat),
         "advect_normal (Godunov, Heun)": timeit(lambda: advect_normal(psi, V, h, dt), repeat),
+        "advect_normal (Godunov WENO5, Heun)": timeit(lambda: advect_normal(psi, V, h, dt, "weno5"), repeat),
         "normal_angle + curvature": timeit(lambda: (normal_angle(psi, g), curvature(psi, g)), repeat),
         "area_subcell": timeit(lambda: area_subcell(psi, g), repeat),
         "perimeter_contour": timeit(lambda: perimeter_contour(psi, g), repeat),
