@@ -214,7 +214,8 @@ class FEStepper:
         self.record: StepRecord | None = None
         self._loaded_contour = np.zeros((0, 2))  # the mesh contour of a checkpoint (load_state)
         self._newton_last: NewtonInfo | None = None
-        self._contour_cache: tuple[int, NDArray[np.float64]] | None = None
+        # (psi, its contour): the array itself, not its id, which a later array may reuse once psi is freed
+        self._contour_cache: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._resampled_cache: tuple[NDArray[np.float64], ResampledBoundary] | None = None
         self._diag_prev: tuple[float, float] | None = None  # (t, area) of the previous diagnostics
         self._mesh_prev: tuple[float, float] | None = None  # (area, mass) of the previous accepted b
@@ -488,10 +489,10 @@ class FEStepper:
 
     # --- the stages -------------------------------------------------------------------------------------------
     def _contour(self) -> NDArray[np.float64]:
-        if self._contour_cache is not None and self._contour_cache[0] == id(self.psi):
+        if self._contour_cache is not None and self._contour_cache[0] is self.psi:
             return self._contour_cache[1]
         poly = cell_contour(self.psi, self.grid, self.t, self.steps, self.opts.contour)
-        self._contour_cache = (id(self.psi), poly)
+        self._contour_cache = (self.psi, poly)
         self._resampled_cache = None
         return poly
 
