@@ -85,6 +85,18 @@ def _eno2_rhs(psi, u1, u2, h, out):  # pragma: no cover - compiled
             gm = gp
 
 
+@njit(cache=True, inline="always")
+def _hamiltonian(a, b, c, d, s):  # pragma: no cover - compiled
+    """Godunov's |grad psi| from the one-sided x (a = D-, b = D+) and y (c, d) differences, upwinded by sign(s)."""
+    if s >= 0.0:
+        gx = max(max(a, 0.0) ** 2, min(b, 0.0) ** 2)
+        gy = max(max(c, 0.0) ** 2, min(d, 0.0) ** 2)
+    else:
+        gx = max(min(a, 0.0) ** 2, max(b, 0.0) ** 2)
+        gy = max(min(c, 0.0) ** 2, max(d, 0.0) ** 2)
+    return math.sqrt(gx + gy)
+
+
 @njit(cache=True)
 def _godunov(psi, s, h, out):  # pragma: no cover - compiled
     """out = Godunov |grad psi| upwinded for motion with the sign of s (ENO2 one-sided differences)."""
@@ -111,13 +123,7 @@ def _godunov(psi, s, h, out):  # pragma: no cover - compiled
             cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
             cc = (p - psi[i, jm] + 0.5 * _M(cm, c)) / h
             d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
-            if s[i, j] >= 0.0:
-                gx = max(max(a, 0.0) ** 2, min(b, 0.0) ** 2)
-                gy = max(max(cc, 0.0) ** 2, min(d, 0.0) ** 2)
-            else:
-                gx = max(min(a, 0.0) ** 2, max(b, 0.0) ** 2)
-                gy = max(min(cc, 0.0) ** 2, max(d, 0.0) ** 2)
-            out[i, j] = math.sqrt(gx + gy)
+            out[i, j] = _hamiltonian(a, b, cc, d, s[i, j])
 
 
 @njit(cache=True, inline="always")
@@ -155,13 +161,7 @@ def _godunov_weno5(psi, s, h, out):  # pragma: no cover - compiled
             b = _weno5(x5, x4, x3, x2, x1) / h
             cc = _weno5(y0, y1, y2, y3, y4) / h
             d = _weno5(y5, y4, y3, y2, y1) / h
-            if s[i, j] >= 0.0:
-                gx = max(max(a, 0.0) ** 2, min(b, 0.0) ** 2)
-                gy = max(max(cc, 0.0) ** 2, min(d, 0.0) ** 2)
-            else:
-                gx = max(min(a, 0.0) ** 2, max(b, 0.0) ** 2)
-                gy = max(min(cc, 0.0) ** 2, max(d, 0.0) ** 2)
-            out[i, j] = math.sqrt(gx + gy)
+            out[i, j] = _hamiltonian(a, b, cc, d, s[i, j])
 
 
 def _kernel(scheme: str):
