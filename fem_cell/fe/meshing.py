@@ -46,8 +46,8 @@ from ..gmsh_geo import geo_parameters, gmsh_initialize, open_geo
 from ..gmsh_geo import gmsh_set as _gmsh_set
 from ..shapes import polygon_area, self_intersections
 
-__all__ = ["boundary_moments", "ResampledBoundary", "CellMesh", "resample_polygon", "mesh_polygon", "mesh_geo", "gmsh_initialize",
-           "gmsh_triangulate", "BOUNDARY_FORMS"]
+__all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "boundary_moments", "mesh_polygon", "mesh_geo",
+           "gmsh_initialize", "gmsh_triangulate", "BOUNDARY_FORMS"]
 
 log = logging.getLogger(__name__)
 

@@ -32,12 +32,16 @@ from numpy.typing import NDArray
 from ..levelset.advect import SCHEMES, normal_rhs
 from ..levelset.band import NarrowBand
 from ..levelset.contour import contour_set, refine_contour
-from .meshing import boundary_moments, resample_polygon
 from ..levelset.curvature_si import SemiImplicitCurvature
 from ..levelset.grid import Grid
 from ..model import ModelParams
+from ..scene import SCHEMA
+from .meshing import boundary_moments, resample_polygon
 
-__all__ = ["LevelSetMotion", "Predicted", "REINIT_BAND", "cubic_contour_area"]
+__all__ = ["LevelSetMotion", "Predicted", "REINIT_BAND", "REINIT_AREAS", "cubic_contour_area"]
+
+#: What the reinitialisation keeps (``method.fe.reinit_area``).
+REINIT_AREAS = SCHEMA["method.fe"]["reinit_area"].choices
 
 #: The band (grid cells): psi is reinitialised within it and clamped to +-REINIT_BAND h beyond, and all
 #: the level-set work runs on the block of nodes around it.
@@ -163,8 +167,8 @@ class LevelSetMotion:
         the area of the spline through the cubic-root contour, the zero set's to ``O(h^4)`` (a Newton and a
         secant step on ``A(psi + c)``, ``dA/dc = -P`` for ``|grad psi| = 1``; :func:`cubic_contour_area`).
         """
-        if area not in ("subcell", "contour"):
-            raise ValueError(f"area must be 'subcell' or 'contour', got {area!r}")
+        if area not in REINIT_AREAS:
+            raise ValueError(f"area must be one of {REINIT_AREAS}, got {area!r}")
         grid = Grid(0.0, 0.0, h, *psi.shape)
         out = NarrowBand(grid, REINIT_BAND).reinit(psi)
         if area == "contour":

@@ -358,8 +358,8 @@ class FEStepper:
         ``b0 dA``).
         """
         with self.timer("diagnostics"):
-            # the domain the mesh is built on: the boundary spline (its polygon's chords cut a relative
-            # O((mesh_size kappa)^2) off the area)
+            # the domain the mesh is built on: the boundary spline (the contour polygon's chords would cut a
+            # relative O((h kappa)^2) off the area)
             rb = self._resampled(self._contour())
             area, xc, yc = boundary_moments(rb)
             d: dict[str, float | None] = {

@@ -188,7 +188,7 @@ def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5, fe: dict
     """The FE stepper on the flux-free circle (R0 = 0.5) against the ODE.
 
     Returns ``(|R - R_ode|, |xc - xc_ode|, steps, seconds)`` at ``T``, with
-    ``R = sqrt(area / pi)`` of the zero-contour polygon. ``fe``: further ``[method.fe]`` keys
+    ``R = sqrt(area / pi)`` of the diagnostics' area (the boundary spline's). ``fe``: further ``[method.fe]`` keys
     (e.g. ``{"transport": "eno2", "contour": "linear"}``, the paper's level set).
     """
     st, R_ode, x_ode, sec = _flux_free_circle(h, T, {"cfl": cfl, **(fe or {})})

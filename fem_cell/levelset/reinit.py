@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from .advect import _M, _godunov
+from .advect import _M, _godunov, _hamiltonian
 from .grid import Grid, spacing
 
 __all__ = ["reinitialize", "interface_displacement", "restore_area"]
@@ -336,13 +336,7 @@ def _rhs_dmg(psi, S, frac, zero, active, h, out):  # pragma: no cover - compiled
             s = S[i, j]
             if adjacent:  # the interface is resolved by the fractions: the exact sign
                 s = 1.0 if p > 0.0 else -1.0
-            if s >= 0.0:
-                gx = max(max(a, 0.0) ** 2, min(b, 0.0) ** 2)
-                gy = max(max(cc, 0.0) ** 2, min(d, 0.0) ** 2)
-            else:
-                gx = max(min(a, 0.0) ** 2, max(b, 0.0) ** 2)
-                gy = max(min(cc, 0.0) ** 2, max(d, 0.0) ** 2)
-            out[i, j] = s * (1.0 - math.sqrt(gx + gy))
+            out[i, j] = s * (1.0 - _hamiltonian(a, b, cc, d, s))
 
 
 @njit(cache=True)
