@@ -13,6 +13,7 @@ Limits drawn: FD diffusion h^2/(4 b0) (FTCS on b, the paper's bound), the
 explicit curvature bound h^2/(4 C2) and the advective CFL h/max|V|. The FD
 runs are short (a few hundred steps at the limit is enough for an unstable
 mode to grow from round-off to blow-up); the FE runs go to T = 0.2 in a window that follows the cell.
+:func:`markdown` writes ``stability.md`` from the rows.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from ..scene import Scene
 from .common import markdown_table, run_case, window_extent, write_rows_csv
 from .convergence import _fe_available, study_scene
 
-__all__ = ["stability", "classify", "INACCURATE"]
+__all__ = ["stability", "classify", "markdown", "INACCURATE"]
 
 #: Relative area difference from the smallest-dt run above which a run counts as inaccurate.
 INACCURATE = 0.02
@@ -106,17 +107,27 @@ def stability(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[st
         r["class"] = classify(r["status"], r["area"], ref)
     write_rows_csv(out / "stability.csv", rows)
     _plot(out / "stability.png", rows, b0, C2)
-    md = [f"# Stability map: {scene.source}\n\nSizing: {why}; FD runs last {FD_STEPS_AT_LIMIT} steps of "
-          f"h^2/(4 b0).\n\nClassification: 'blown up' = the run stopped (SolverFailure); 'inaccurate' = area at T "
-          f"off by more than {INACCURATE:.0%} from the smallest-dt run at the same h; else 'stable'.\n\n",
-          "dt is the step asked for (time.dt); dt_eff = T/steps is the step taken: the FE stepper halves a step "
-          "that would break the level set's CFL or fail Newton, so an FE run never blows up from a too-large "
-          "request, it takes more steps.\n\n",
-          markdown_table(rows, ["method", "variant", "h", "factor", "dt", "dt_eff", "limit", "class", "area",
-                                "wall_s"]),
-          "\n![stability](stability.png)\n"]
-    (out / "stability.md").write_text("".join(md))
+    extent = ", ".join(f"{v:g}" for v in sized.extent)
+    sizing = (f"FD runs on the study scene's grid extent [{extent}] (from the initial shape, the front speed bound "
+              f"2 beta/s0^2 times its T = {sized.T:g}, and a 0.25 margin), each for {FD_STEPS_AT_LIMIT} steps of "
+              f"h^2/(4 b0); FE runs to T = {FE_T_QUICK if quick else FE_T:g} in a 3 x 3 window that follows the "
+              f"cell (grid.follow), mesh size {FE_MESH:g}")
+    (out / "stability.md").write_text(markdown(rows, scene.source, sizing))
     return {"rows": rows, "sizing": why}
+
+
+def markdown(rows: list[dict[str, Any]], source: Any, sizing: str) -> str:
+    """The study's ``stability.md``: how the runs were sized, the classification, the table of ``rows``."""
+    return "".join([
+        f"# Stability map: {source}\n\nSizing: {sizing}.\n\nClassification: 'blown up' = the run stopped "
+        f"(SolverFailure); 'inaccurate' = area at T off by more than {INACCURATE:.0%} from the smallest-dt run at "
+        "the same h; else 'stable'.\n\n",
+        "dt is the step asked for (time.dt); dt_eff = T/steps is the step taken: the FE stepper halves a step "
+        "that would break the level set's CFL or fail Newton, so an FE run never blows up from a too-large "
+        "request, it takes more steps.\n\n",
+        markdown_table(rows, ["method", "variant", "h", "factor", "dt", "dt_eff", "limit", "class", "area",
+                              "wall_s"]),
+        "\n![stability](stability.png)\n"])
 
 
 def _plot(path: Path, rows: list[dict], b0: float, C2: float) -> None:
