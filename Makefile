@@ -10,7 +10,8 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-slow test-dolfinx-current test-debian13 bench bench-versions studies docs clean
+.PHONY: setup demo test test-slow test-dolfinx-current test-debian13 bench bench-versions studies docs docs-soak \
+	docs-bench FORCE clean
 
 setup:
 	@bash .ci/setup.sh
@@ -40,10 +41,13 @@ test-dolfinx-current:
 test-debian13:
 	@bash .ci/debian13.sh
 
+# Every benchmark with the arguments of `make docs-bench` (below), printing to the terminal.
 bench: setup
-	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+	@$(foreach n,$(BENCHES),echo "== $(strip benchmarks/$(n).py $(BENCH_ARGS_$(n)))" && \
+	    $(BIN)/python benchmarks/$(n).py $(BENCH_ARGS_$(n)) &&) true
 
-# The four studies at their default size (about 20 minutes on 2 cores); results in docs/studies/.
+# The four studies at their default size (hours on one core: the work-precision study runs every family to
+# T = 1.5; each study's runs and their wall_s in docs/studies/NAME/*.csv); results in docs/studies/.
 STUDY_SCENE ?= demos/scenes/circle.toml
 studies: setup
 	@for s in convergence work-precision stability long-time; do \
@@ -54,16 +58,31 @@ studies: setup
 
 # Every table and figure in docs/ that a script writes, regenerated in place:
 #   docs/studies/{convergence,work-precision,stability,long-time}/  the four studies (`make studies`)
-#   docs/img/soak/soak.{csv,md,png}   benchmarks/soak.py: SOAK_STEPS remeshes in one process (100000: hours)
-#   docs/bench/bench_*.md             the stdout of each benchmarks/bench_*.py at its default size
+#   docs/img/soak/soak.{csv,md,png}   benchmarks/soak.py: SOAK_STEPS remeshes in one process (100000: hours;
+#                                     a shorter SOAK_STEPS overwrites the committed 100000-step soak)
+#   docs/bench/bench_*.md             the stdout of each benchmarks/bench_*.py (`make docs-bench`)
 # docs/performance.md quotes these files; after `make docs`, `git diff docs/` shows what moved.
 SOAK_STEPS ?= 100000
-docs: studies
+docs: studies docs-soak docs-bench
+
+docs-soak: setup
 	$(BIN)/python benchmarks/soak.py --steps $(SOAK_STEPS) --out docs/img/soak
+
+# docs/bench/NAME.md for each NAME in BENCHES (default: every benchmarks/bench_*.py): a header line (the
+# command, the date, the cores this process may use, the load average) and the script's stdout, written
+# to NAME.md.tmp and renamed when the script succeeded. BENCH_ARGS_NAME are the script's arguments: none
+# (its defaults) except where the defaults measure nothing. One file alone: `make docs/bench/bench_fd.md`.
+BENCHES ?= $(patsubst benchmarks/%.py,%,$(wildcard benchmarks/bench_*.py))
+BENCH_ARGS_bench_fe_coupling ?= --settled
+docs-bench: $(patsubst %,docs/bench/%.md,$(BENCHES))
+
+docs/bench/%.md: benchmarks/%.py FORCE | setup
 	@mkdir -p docs/bench
-	@for b in benchmarks/bench_*.py; do n=$$(basename $$b .py); echo "== $$b > docs/bench/$$n.md"; \
-	    { echo "\`$(BIN)/python $$b\` ($$(date -u +%F), $$(nproc) cores, load $$(cut -d' ' -f1 /proc/loadavg))"; \
-	      echo; $(BIN)/python $$b; } > docs/bench/$$n.md || exit 1; done
+	@echo "== $(strip $< $(BENCH_ARGS_$*)) > $@"
+	@{ echo "\`$(BIN)/python $(strip $< $(BENCH_ARGS_$*))\` ($$(date -u +%F), $$(nproc) cores, load $$(cut -d' ' -f1 /proc/loadavg))"; \
+	   echo; $(BIN)/python $< $(BENCH_ARGS_$*); } > $@.tmp && mv $@.tmp $@
+
+FORCE:
 
 # The circle scene to T = 0.1 on every installed DOLFINx (this venv, $(VENV_CURRENT), the trixie chroot).
 bench-versions: setup

@@ -9,9 +9,11 @@ Two measurements, each printing a markdown table:
     self-convergence in dt at fixed h, whose slope is the order in time.
 ``--circle``
     The circle scene (``demos/scenes/circle.toml``, T = 0.5556) at the default dt of a cfl ladder for
-    both couplings, against a reference run at the same h and mesh (second order, cfl 0.0625): the time
+    both couplings, against a reference run at the same h and mesh (second order, cfl 0.125): the time
     error of area, perimeter and xc at T against the CPU time (the same process runs all, one after
     the other, so the times are comparable with each other only).
+
+Each row is printed to stderr as it is measured (progress); stdout gets the finished tables.
 
 The sizes are small because the machine they were measured on was shared by many jobs; ``--h`` and
 ``--mesh`` change the settled runs' resolution.
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -91,7 +94,7 @@ def settled(dts=(0.006, 0.003, 0.0015), couplings=("first", "second"), h: float 
                 diffs.append([abs(m[k] - prev[k]) for k in ("area", "perimeter", "vx")])
             lines.append(f"| {c} | {dt:g} | {s['steps']} | {cpu:.1f} | {m['area']:.7f} | {m['perimeter']:.7f} | "
                          f"{m['vx']:.6f} | " + " | ".join(d) + " |")
-            print(lines[-1], flush=True)
+            print(lines[-1], file=sys.stderr, flush=True)  # progress; stdout gets the table
             prev = m
         diffs = np.array(diffs)
         r = [np.polyfit(np.log(dts[1:]), np.log(diffs[:, j]), 1)[0] for j in range(3)]
@@ -112,7 +115,7 @@ def circle(cfls=(0.5, 0.25), ref_cfl=0.125) -> str:
              f"area {ref['area']:.7f}, perimeter {ref['perimeter']:.7f}, xc {ref['xc']:.7f}", "",
              "| coupling | cfl | steps | CPU s | err area | err perimeter | err xc | max rel err |",
              "|---|---|---|---|---|---|---|---|"]
-    print(lines[0], flush=True)
+    print(lines[0], file=sys.stderr, flush=True)
     for c in ("first", "second"):
         for cfl in cfls:
             out, cpu, s = _run([f"method.fe.cfl={cfl}", f"method.fe.coupling=\"{c}\""])
@@ -120,7 +123,7 @@ def circle(cfls=(0.5, 0.25), ref_cfl=0.125) -> str:
             e = {k: (v[k] - ref[k]) / ref[k] for k in v}
             lines.append(f"| {c} | {cfl:g} | {s['steps']} | {cpu:.1f} | {e['area']:+.2e} | {e['perimeter']:+.2e} | "
                          f"{e['xc']:+.2e} | {max(abs(x) for x in e.values()):.2e} |")
-            print(lines[-1], flush=True)
+            print(lines[-1], file=sys.stderr, flush=True)  # progress; stdout gets the table
     return "\n".join(lines)
 
 

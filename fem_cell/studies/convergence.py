@@ -153,8 +153,9 @@ def convergence(scene: Scene, out_dir: str | Path, quick: bool = False) -> dict[
     write_rows_csv(out / "convergence.csv", rows)
     _plot(out / "convergence.png", rows, fams, ref_name)
     md = [f"# Convergence study: {scene.source}\n\n", f"Sizing: {why}.\n\n",
-          "Quantities: the accurate geometry of each method (FE: the zero-contour polygon; FD: sub-cell area, "
-          "contour length, area centroid; vx from the centroid difference over the last diagnostic interval); "
+          "Quantities: the accurate geometry of each method (FE: the boundary spline the mesh is built on; FD: "
+          "sub-cell area, contour length, area centroid; vx from the centroid difference over the last diagnostic "
+          "interval); "
           "the FD reference's paper formulas are in each run's diagnostics.csv.\n\n",
           f"Reference: Richardson extrapolation of the three finest {ref_name} levels "
           f"(observed orders there: " + ", ".join(f"{q} {ref_order[q]:.2f}" for q in QUANTITIES) + "; where the "
