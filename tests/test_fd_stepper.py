@@ -38,23 +38,38 @@ def test_blow_up_above_the_limit_is_caught(k):
     assert exc.value.step is not None and exc.value.step < 400
 
 
-def test_paper_dt_is_not_caught():
-    st = make_stepper(circle_scene(20))
+def paper_dt_run(N: int):
+    """The circle at h = 1/N and the paper's dt = h^2/(5 b0) to t = 0.01 (N^2 steps)."""
+    st = make_stepper(circle_scene(N))
     dt = st.suggested_dt()
-    assert dt == pytest.approx(st.h**2 / (5 * B0))
-    run_steps(st, dt, 400)
+    run_steps(st, dt, int(round(0.01 / dt)))
+    return st
+
+
+#: ``python tests/test_fd_stepper.py paper-dt`` (docs/fd_reference.md): |q(h) - q(1/80)| of :func:`paper_dt_run`
+#: at h = 1/N, N in :data:`PAPER_DT_NS`. The area converges at order ~2.5; xc's error changes sign between
+#: h = 1/20 and 1/28 (not monotone), which the fitted model's scatter covers.
+PAPER_DT_NS = (10, 14, 20, 28, 40)
+PAPER_DT = {"xc": (9.347e-04, 6.044e-04, 3.784e-06, 1.529e-05, 2.049e-05),
+            "area_subcell": (3.323e-03, 1.677e-03, 6.773e-04, 2.925e-04, 1.073e-04)}
+
+
+def test_paper_dt_is_not_caught():
+    st = paper_dt_run(20)
+    assert st.suggested_dt() == pytest.approx(st.h**2 / (5 * B0)) and st.steps == 400
     assert st.b.max() <= B0 and np.isfinite(st.psi).all()
     d = st.diagnostics()
-    # the cell moved forward and shrank, and h = 1/20 agrees with h = 1/40 at the same t = 0.01 (measured: xc
-    # 0.02561 vs 0.02559, sub-cell area 0.76362 vs 0.76419 from pi/4): within 5 % of the motion and 10 % of
-    # the area change, so the state is the model's, not the initial one or a stalled one
-    fine = make_stepper(circle_scene(40))
-    run_steps(fine, fine.suggested_dt(), 1600)
+    # the cell moved forward and shrank as the model says: h = 1/20 and h = 1/40 at the same t = 0.01 differ by
+    # at most the sum of their errors, each bounded by the fitted model of the measured table PAPER_DT (the sum
+    # is 1.3 % of the motion and 6 % of the area change, so neither the initial nor a stalled state passes)
+    fine = paper_dt_run(40)
     df = fine.diagnostics()
     assert fine.t == pytest.approx(st.t, rel=1e-12)
-    assert df["xc"] > 0.0 and abs(d["xc"] - df["xc"]) < 0.05 * df["xc"]
-    shrink = np.pi * 0.25 - df["area_subcell"]
-    assert shrink > 0 and abs(d["area_subcell"] - df["area_subcell"]) < 0.1 * shrink
+    hs = [1 / n for n in PAPER_DT_NS]
+    for key, change in (("xc", df["xc"]), ("area_subcell", np.pi * 0.25 - df["area_subcell"])):
+        bound = table_bound(hs, PAPER_DT[key], 1 / 20) + table_bound(hs, PAPER_DT[key], 1 / 40)
+        assert bound < 0.1 * change, (key, bound, change)
+        assert abs(d[key] - df[key]) < bound, (key, d[key], df[key], bound)
 
 
 def test_full_flux_form_halves_the_default_dt():
@@ -124,19 +139,15 @@ def test_options_are_validated_by_the_scene():
         circle_scene(20, theta_min=1.5)
 
 
-def test_following_window_matches_the_fixed_grid():
-    """The circle to T = 0.1 (it moves 0.28, four cells) at h = 1/15 in a 2.4 x 2.4 window that follows it,
-    against the fixed 3.6 x 2.4 grid that holds the whole path.
-
-    Tolerance: a hundredth of the FD's own error at this h, measured against h = 1/30 on the fixed grid
-    (area 2.3e-3, xc 4.1e-4, yc 6.2e-4, contour perimeter 6.3e-3); the window changed them by 2.1e-6,
-    1.2e-6, 4.5e-7, 4.7e-6.
-    """
+def window_differences(N: int):
+    """The circle to T = 0.1 at h = 1/N in a 2.4 x 2.4 window that follows it, against the fixed 3.6 x 2.4 grid
+    that holds the whole path: |differences| of (sub-cell area, area centroid x, y, contour perimeter), the
+    largest |b difference| / b0 inside the cell on the common nodes, and the window's shift in cells."""
     from fem_cell.levelset.geometry import area_subcell, centroid_area, perimeter_contour
 
     def run(extent, follow):
         sc = scene_from_dict({"shape": {"kind": "circle", "center": [0.0, 0.0], "n_points": 4000},
-                              "grid": {"extent": extent, "h": 1.0 / 15, "follow": follow}, "time": {"T": 0.1},
+                              "grid": {"extent": extent, "h": 1.0 / N, "follow": follow}, "time": {"T": 0.1},
                               "method": {"name": "fd"}})
         st = make_stepper(sc)
         dt = st.suggested_dt()
@@ -145,16 +156,34 @@ def test_following_window_matches_the_fixed_grid():
         return st, np.array([area_subcell(st.psi, st.grid), *centroid_area(st.psi, st.grid),
                              perimeter_contour(st.psi, st.grid)])
 
-    win, mw = run([-1.2, 1.2, -1.2, 1.2], True)
-    fix, mf = run([-1.2, 2.4, -1.2, 1.2], False)
-    shift = round((win.grid.x0 + 1.2) * 15)
-    assert shift >= 3, "the window did not follow the cell"
-    np.testing.assert_array_less(np.abs(mw - mf), 0.01 * np.array([2.3e-3, 4.1e-4, 6.2e-4, 6.3e-3]))
-    # b moved with the grid: on the common nodes it matches the fixed run inside the cell, b0 outside
+    (win, mw), (fix, mf) = run([-1.2, 1.2, -1.2, 1.2], True), run([-1.2, 2.4, -1.2, 1.2], False)
+    shift = round((win.grid.x0 + 1.2) * N)
     b_fix = fix.b[shift:shift + win.grid.nx]
     inside = win.psi < 0
-    assert np.abs(win.b - b_fix)[inside].max() < 1e-4 * B0
-    assert np.all(win.b[win.psi > 0.1] == B0)
+    assert np.all(win.b[win.psi > 0.1] == B0)  # b0 outside the cell, in the window as on the fixed grid
+    return np.abs(mw - mf), float(np.abs(win.b - b_fix)[inside].max() / B0), shift
+
+
+#: ``python tests/test_fd_stepper.py window`` (docs/fd_reference.md): :func:`window_differences` at h = 1/N,
+#: N in :data:`WINDOW_NS`; columns area, xc, yc, perimeter, b / b0.
+WINDOW_NS = (10, 15, 20, 30)
+WINDOW = {"area": (7.119e-06, 2.126e-06, 3.104e-05, 1.932e-05), "xc": (3.382e-06, 1.237e-06, 5.946e-06, 1.036e-05),
+          "yc": (1.130e-06, 4.539e-07, 3.264e-05, 1.098e-05), "perimeter": (1.530e-05, 4.717e-06, 7.033e-05, 4.354e-05),
+          "b": (1.218e-07, 1.521e-07, 1.023e-06, 1.548e-06)}
+
+
+def test_following_window_matches_the_fixed_grid():
+    """The circle to T = 0.1 (it moves 0.28, four cells) at h = 1/15 in a window that follows it, against the
+    fixed grid that holds the whole path (:func:`window_differences`). The two differ only through what the
+    window's edges cut off (1e-6 to 7e-5, not converging in h); each difference is bounded by the fitted model
+    of its measured table over h (:data:`WINDOW`), 30x or more below the FD's own error at this h (its
+    difference from h = 1/30 on the fixed grid: area 2.3e-3, xc 4.1e-4, yc 6.2e-4, perimeter 6.3e-3)."""
+    diff, db, shift = window_differences(15)
+    assert shift >= 3, "the window did not follow the cell"
+    hs = [1 / n for n in WINDOW_NS]
+    for key, value in zip(("area", "xc", "yc", "perimeter", "b"), (*diff, db)):
+        bound = table_bound(hs, WINDOW[key], 1 / 15)
+        assert value < bound, f"{key}: window - fixed {value:.3e} >= {bound:.3e} at h = 1/15"
 
 
 @pytest.mark.parametrize("opts", [dict(ghost="linear", theta_min=0.5), dict(ghost="node"),
@@ -275,5 +304,27 @@ def _drift_table() -> None:
         print(f"| 1/{n} | {sub:.3e} | {plain:.3e} | {sub / plain:.3e} |", flush=True)
 
 
+def _paper_dt_table() -> None:
+    """Print :data:`PAPER_DT`: the circle at the paper's dt to t = 0.01, each level against h = 1/80."""
+    res = {n: paper_dt_run(n).diagnostics() for n in (*PAPER_DT_NS, 80)}
+    print("| h | xc | area_subcell | abs(xc - xc(1/80)) | abs(area - area(1/80)) |\n|---|---|---|---|---|")
+    for n in PAPER_DT_NS:
+        print(f"| 1/{n} | {res[n]['xc']:.6f} | {res[n]['area_subcell']:.6f} | "
+              f"{abs(res[n]['xc'] - res[80]['xc']):.3e} | {abs(res[n]['area_subcell'] - res[80]['area_subcell']):.3e} |")
+    print(f"| 1/80 | {res[80]['xc']:.6f} | {res[80]['area_subcell']:.6f} | | |")
+
+
+def _window_table() -> None:
+    """Print :data:`WINDOW`: the following window against the fixed grid at each h of :data:`WINDOW_NS`."""
+    print("| h | area | xc | yc | perimeter | max abs(b_window - b_fixed) inside / b0 |\n|---|---|---|---|---|---|")
+    for n in WINDOW_NS:
+        d, db, _ = window_differences(n)
+        print(f"| 1/{n} | " + " | ".join(f"{v:.3e}" for v in (*d, db)) + " |", flush=True)
+
+
 if __name__ == "__main__":
-    _drift_table()
+    import sys
+
+    tables = {"drift": _drift_table, "paper-dt": _paper_dt_table, "window": _window_table}
+    for name in sys.argv[1:] or tables:
+        tables[name]()

@@ -18,6 +18,18 @@ from fe_tables import TABLES
 
 EPS = math.sqrt(np.finfo(float).eps)
 
+#: ``python tests/test_fe_flux.py`` (docs/fe_solver.md): the petal's curved P2 mesh at h, |sum of the flux weights /
+#: the boundary spline's length - 1| (the quadratic arcs' length deficit; pre-asymptotic at the petal's tips,
+#: local rates 0.7, 1.9, 2.6, 3.1 from h = 0.16 down).
+CURVED_LENGTH = ((0.16, 0.08, 0.04, 0.02, 0.01), (8.397e-03, 5.324e-03, 1.396e-03, 2.365e-04, 2.745e-05))
+
+
+def curved_length_error(h: float) -> float:
+    """|sum of the P2 flux weights on the curved petal mesh of size h / the spline's length - 1|."""
+    cm = mesh_polygon(shape_polygon("petal", 1000), h, order=2)
+    b, _ = solve_steady(cm, ModelParams(), degree=2)
+    return abs(b.solver.flux().weights.sum() / cm.resampled.length - 1)
+
 
 @pytest.mark.parametrize("degree, order", [(1, 1), (2, 1), (2, 2)])
 def test_flux_layout(degree, order):
@@ -36,8 +48,8 @@ def test_flux_layout(degree, order):
     # weights integrate 1 over the mesh boundary: the perimeter (exact for the straight polygon)
     if order == 1:
         assert fl.weights.sum() == pytest.approx(polygon_perimeter(cm.boundary), rel=EPS)
-    else:  # curved: close to the spline's length (petal at h = 0.08: 0.53 % short, measured)
-        assert fl.weights.sum() == pytest.approx(cm.resampled.length, rel=1e-2)
+    else:  # curved: the quadratic arcs' length, short of the spline's by the fitted model of CURVED_LENGTH
+        assert fl.weights.sum() == pytest.approx(cm.resampled.length, rel=table_bound(*CURVED_LENGTH, 0.08))
     # the consistent integral is the weighted sum of the pointwise values
     assert fl.integral == pytest.approx(float(np.dot(fl.weights, fl.dbdn)), rel=EPS)
     assert fl.abs_integral == pytest.approx(fl.integral, rel=EPS)  # b <= b0: d b/d n >= 0
@@ -73,3 +85,10 @@ def test_flux_bad_arguments(meshes_dir):
         boundary_flux(s.F_form, s._bmass_form, b, cm, 0.0)
     with pytest.raises(ValueError, match="degree"):
         ordered_boundary_points(cm, 3)
+
+
+if __name__ == "__main__":
+    errs = [curved_length_error(h) for h in CURVED_LENGTH[0]]
+    print("| h | " + " | ".join(f"{h:g}" for h in CURVED_LENGTH[0]) + " |")
+    print("| abs(weights sum / spline length - 1) | " + " | ".join(f"{e:.3e}" for e in errs) + " |")
+    print("| local rate | | " + " | ".join(f"{np.log(a / b) / np.log(2):.2f}" for a, b in zip(errs, errs[1:])) + " |")

@@ -8,7 +8,7 @@ from dolfinx import fem
 
 import fem_cell  # noqa: F401
 from fem_cell.fe import dolfinx_compat as compat
-from fem_cell.fe.locate import CellLocator
+from fem_cell.fe.locate import EPS, CellLocator
 from fem_cell.fe.meshing import mesh_geo
 
 
@@ -34,12 +34,32 @@ def test_same_cells_and_values_as_dolfinx(meshes, degree):
     assert (cells < 0).any() and (cells >= 0).any()
     inside = cells >= 0
     ref = compat.eval_function(u, pts[inside], ref_cells[inside])
-    # round-off: a point on an edge shared by two cells may be given either (the function is continuous);
-    # DOLFINx 0.9+ also takes a cell that the point lies up to about 1e-10 outside (its collision
-    # tolerance), where the P2 interpolant continues with its gradient jump: 3.4e-10 measured on 0.9 and 0.11
-    tol = 1e-13 if compat.DOLFINX_VERSION == (0, 5) else 1e-9
-    assert np.abs(loc.evaluate(u.x.array, cells[inside], lam[inside]) - ref).max() < tol
-    assert np.all(lam[inside] >= -1e-10) and np.allclose(lam[inside].sum(axis=1), 1.0)
+    assert np.all(lam[inside] >= -EPS) and np.allclose(lam[inside].sum(axis=1), 1.0)
+    # DOLFINx's cell and the point's barycentric coordinates in it: DOLFINx 0.9+ also takes a cell that the point
+    # lies outside by up to its collision tolerance (squared distance < 1e-12), its polynomial continued there
+    a = loc.aff[ref_cells[inside]]
+    dx, dy = pts[inside, 0] - a[:, 0], pts[inside, 1] - a[:, 1]
+    l1, l2 = a[:, 2] * dx + a[:, 3] * dy, a[:, 4] * dx + a[:, 5] * dy
+    lam_ref = np.column_stack([1.0 - l1 - l2, l1, l2])
+    x = old.mesh.geometry.x[:, :2]
+    tri = x[compat.geometry_dofmap(old.mesh)[ref_cells[inside]]]
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    twice_area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    heights = twice_area[:, None] / np.linalg.norm(np.roll(tri, -1, axis=1) - np.roll(tri, -2, axis=1), axis=2)
+    outside = np.maximum(-lam_ref * heights, 0.0).max(axis=1)  # the distance outside DOLFINx's cell
+    assert np.all(outside < 1e-6), outside.max()
+    # the same polynomial evaluated two ways (P2 basis values <= 1 in size, 6 terms, |u| <= 1.3; DOLFINx's pull-back
+    # through the inverse Jacobian of cells with angles > 20 degrees): round-off, bounded by 1e-13 ~ 500 eps
+    values = loc.evaluate(u.x.array, ref_cells[inside], lam_ref)
+    assert np.abs(values - ref).max() < 1e-13, np.abs(values - ref).max()
+    # our own cell: where it is DOLFINx's, the same value to round-off; elsewhere the point lies on the edge the
+    # two cells share up to the distance d outside DOLFINx's cell, where the two polynomials agree and differ by
+    # at most d times the jump of the interpolant's gradient, < 2 x 5 (|grad u| <= 4.5 on this disk; with the
+    # interpolation error of the gradient at h = 0.05, < 5)
+    ours = loc.evaluate(u.x.array, cells[inside], lam[inside])
+    same = cells[inside] == ref_cells[inside]
+    assert np.abs(ours - ref)[same].max() < 1e-13
+    assert np.all(np.abs(ours - ref) < 1e-13 + 10 * outside), (np.abs(ours - ref) - 10 * outside).max()
 
 
 @pytest.mark.parametrize("degree", [1, 2])

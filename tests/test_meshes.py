@@ -20,6 +20,8 @@ from fem_cell.errors import GeoFileError
 from fem_cell.gmsh_geo import geo_boundary, geo_parameters, open_geo
 from fem_cell.shapes import parametric, polygon_area
 
+from conftest import MESHES, table_bound
+
 #: seed shape -> (file, centre in the .geo's defaults = the scene's default centre)
 SEEDS = {"circle": ("circle.geo", (0.0, 0.0)), "ellipse": ("ellipse.geo", (0.0, 0.0)),
          "peanut": ("peanut.geo", (1.5, 1.5)), "petal": ("petal.geo", (1.5, 1.5))}
@@ -75,29 +77,36 @@ def test_exact_primitives_match_the_seed_shape(meshes_dir, kind):
     assert abs(area / a_ref - 1) < 1e-12 and abs(length / l_ref - 1) < 1e-12, (kind, area, a_ref, length, l_ref)
 
 
-#: The spline seeds: the N of the convergence ladder, and the bounds at the file's default N, from the measured
-#: table (relative errors against the parametric curve): peanut N = 32, 64, 128, 256: area 6.1e-5, 4.0e-6,
-#: 2.5e-7, 1.6e-8 (rate 3.98), length 4.5e-4, 3.2e-5, 2.0e-6, 1.3e-7 (3.93); petal N = 64, 128, 256, 512: area
-#: 1.3e-5, 1.0e-6, 6.5e-8, 4.1e-9 (3.87), length 2.1e-3, 1.7e-4, 1.0e-5, 6.5e-7 (3.91). Bounds: twice the
-#: measured error at the default N.
-SPLINES = {"peanut": ((32, 64, 128, 256), 128, 5e-7, 4e-6), "petal": ((64, 128, 256, 512), 256, 1.3e-7, 2e-5)}
+#: The spline seeds: the N of the convergence ladder (the file's default N among them) and its measured table,
+#: ``python tests/test_meshes.py`` (docs/fe_solver.md): the relative area and length errors of gmsh's curve against
+#: the parametric one at each N. The default N is bounded by the fitted model of its column (h = 1/N).
+SPLINES = {"peanut": ((32, 64, 128, 256), 128, {"area": (6.107e-05, 3.972e-06, 2.500e-07, 1.565e-08),
+                                                 "length": (4.524e-04, 3.163e-05, 2.036e-06, 1.282e-07)}),
+           "petal": ((64, 128, 256, 512), 256, {"area": (1.276e-05, 1.002e-06, 6.525e-08, 4.116e-09),
+                                                "length": (2.144e-03, 1.661e-04, 1.029e-05, 6.478e-07)})}
+
+
+def spline_errors(meshes_dir, kind: str, ns) -> dict[str, list[float]]:
+    """The relative area and length errors of the spline seed file ``kind`` at ``N`` in ``ns``."""
+    a_ref, l_ref = parametric_area_length(kind)
+    rows = [gmsh_area_length(meshes_dir / SEEDS[kind][0], N=n) for n in ns]
+    return {"area": [abs(a / a_ref - 1) for a, _ in rows], "length": [abs(length / l_ref - 1) for _, length in rows]}
 
 
 @pytest.mark.parametrize("kind", sorted(SPLINES))
 def test_spline_seed_converges_at_fourth_order(meshes_dir, kind):
     """A closed Catmull-Rom spline through N points at equal steps of u: area and length errors O(N^-4)."""
-    ns, default_n, area_bound, length_bound = SPLINES[kind]
+    ns, default_n, table = SPLINES[kind]
     path = meshes_dir / SEEDS[kind][0]
     assert geo_parameters(path)["N"] == default_n
+    errs = spline_errors(meshes_dir, kind, ns)
     a_ref, l_ref = parametric_area_length(kind)
-    rows = [gmsh_area_length(path, N=n) for n in ns]
-    ea = [abs(a / a_ref - 1) for a, _ in rows]
-    el = [abs(length / l_ref - 1) for _, length in rows]
-    for name, errs in (("area", ea), ("length", el)):
-        rate = _rate(ns, errs)
-        assert rate >= 4 - 0.2, f"{kind} {name}: observed rate {rate:.2f}, errors {errs} at N = {ns}"
-    a, length = gmsh_area_length(path)
-    assert abs(a / a_ref - 1) < area_bound and abs(length / l_ref - 1) < length_bound, (kind, a, length)
+    a, length = gmsh_area_length(path)  # the file's own default N
+    for name, value in (("area", abs(a / a_ref - 1)), ("length", abs(length / l_ref - 1))):
+        rate = _rate(ns, errs[name])
+        assert rate >= 4 - 0.2, f"{kind} {name}: observed rate {rate:.2f}, errors {errs[name]} at N = {ns}"
+        bound = table_bound([1 / n for n in ns], table[name], 1 / default_n)
+        assert value < bound, f"{kind} {name} at the default N = {default_n}: {value:.3e} >= {bound:.3e}"
 
 
 @pytest.mark.parametrize("kind", sorted(SEEDS))
@@ -226,3 +235,16 @@ def test_demo_scene_reads_a_meshes_file(scenes_dir):
     from fem_cell.scene import scene_from_dict, to_toml
 
     assert np.array_equal(scene_from_dict(tomllib.loads(to_toml(s))).polygon, s.polygon)
+
+
+def _table() -> None:
+    """Print :data:`SPLINES`' tables: the spline seeds' relative errors over N and their rates."""
+    for kind, (ns, _, _) in sorted(SPLINES.items()):
+        errs = spline_errors(MESHES, kind, ns)
+        print(f"{kind}: N = {ns}")
+        for name, col in errs.items():
+            print(f"| {name} | " + " | ".join(f"{e:.3e}" for e in col) + f" | rate {_rate(ns, col):.2f} |")
+
+
+if __name__ == "__main__":
+    _table()
