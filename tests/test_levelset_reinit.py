@@ -23,8 +23,25 @@ from conftest import table_bound
 HS = [0.05, 0.025, 0.0125, 0.00625]
 CENTER = (0.013, 0.007)
 BAND = 20
-#: The stated bound on how far one call moves the zero contour, in units of h.
-BOUND = 0.03
+#: docs/levelset.md, ``python tests/test_levelset_reinit.py``: the levels of the table (h = 0.1 and HS) and, per
+#: shape and subcell fix, the columns of :func:`case`: the contour's displacement by one call, max |psi - d| and
+#: max ||grad psi| - 1|. A level's bound is the fitted model of its column (``conftest.table_bound``).
+TABLE_HS = (0.1, *HS)
+TABLE = {
+    ("circle", True): ((2.319e-03, 7.493e-04, 2.143e-04, 5.599e-05, 1.451e-05),
+                       (4.788e-03, 5.603e-04, 1.325e-04, 2.860e-05, 6.943e-06),
+                       (7.122e-02, 9.355e-03, 1.700e-03, 3.744e-04, 8.730e-05)),
+    ("ellipse", True): ((2.325e-03, 6.375e-04, 1.892e-04, 4.607e-05, 1.216e-05),
+                        (8.908e-03, 2.236e-03, 2.498e-04, 2.365e-05, 5.620e-06),
+                        (9.283e-01, 7.160e-02, 9.121e-03, 1.609e-03, 3.406e-04)),
+    ("circle", "rs"): ((4.794e-03, 1.634e-03, 4.635e-04, 1.166e-04, 3.005e-05),),
+    ("ellipse", "rs"): ((3.354e-03, 1.418e-03, 4.213e-04, 9.315e-05, 2.518e-05),),
+}
+
+
+def bounds(shape: str, subcell, column: int, hs) -> np.ndarray:
+    """The fitted model of a :data:`TABLE` column at the levels ``hs``."""
+    return np.array([table_bound(TABLE_HS, TABLE[shape, subcell][column], h) for h in hs])
 
 
 def observed_rate(hs, errs) -> float:
@@ -67,11 +84,11 @@ def results(request):
 def test_contour_moves_much_less_than_h(results):
     shape, res = results
     disp = res[:, 0]
-    # measured (docs/levelset.md): 0.023 h at h = R/6, 0.015 h at R/12, then halving with h (O(h^2))
-    assert np.all(disp < BOUND * np.array(HS)), f"{shape}: displacement / h = {disp / np.array(HS)}"
+    # O(h^2) (0.023 h at h = R/6, 0.015 h at R/12, then halving with h): each level below its table's model
+    bound = bounds(shape, True, 0, HS)
+    assert np.all(disp < bound), f"{shape}: displacement / h = {disp / np.array(HS)}, bound / h {bound / HS}"
     rate = observed_rate(HS, disp)
     assert rate >= 2.0 - 0.2, f"{shape}: displacement rate {rate:.2f}; disp {disp}"
-    assert disp[-1] < 0.005 * HS[-1], f"{shape}: finest displacement {disp[-1] / HS[-1]:.4f} h"
 
 
 def test_becomes_signed_distance(results):
@@ -82,17 +99,20 @@ def test_becomes_signed_distance(results):
     # the first-order Godunov corners; expected 2 and 1
     rate = observed_rate(HS, err)
     assert rate >= 2.0 - 0.2, f"{shape}: |psi - d| rate {rate:.2f}; errors {err}"
-    assert err[-1] < 2e-5, f"{shape}: finest |psi - d| {err[-1]:.2e} (rate {rate:.2f})"
+    bound = bounds(shape, True, 1, HS[-1:])[0]
+    assert err[-1] < bound, f"{shape}: finest |psi - d| {err[-1]:.2e} >= {bound:.2e} (rate {rate:.2f})"
     rate = observed_rate(HS, grad)
     assert rate >= 1.0 - 0.2, f"{shape}: ||grad psi| - 1| rate {rate:.2f}; errors {grad}"
-    assert grad[-1] < 5e-3, f"{shape}: finest ||grad psi| - 1| {grad[-1]:.2e}"
+    bound = bounds(shape, True, 2, HS[-1:])[0]
+    assert grad[-1] < bound, f"{shape}: finest ||grad psi| - 1| {grad[-1]:.2e} >= {bound:.2e}"
 
 
 @pytest.mark.parametrize("shape", ["circle", "ellipse"])
 def test_russo_smereka_option(shape):
     hs = HS[:3]
     disp = np.array([case(shape, h, subcell="rs")[0] for h in hs])
-    assert np.all(disp < 2 * BOUND * np.array(hs)), f"rs {shape}: displacement / h = {disp / np.array(hs)}"
+    bound = bounds(shape, "rs", 0, hs)
+    assert np.all(disp < bound), f"rs {shape}: displacement / h = {disp / np.array(hs)}, bound / h {bound / hs}"
     rate = observed_rate(hs, disp)
     assert rate >= 1.8 - 0.2, f"rs {shape}: displacement rate {rate:.2f} (measured 1.8); disp {disp}"
 
