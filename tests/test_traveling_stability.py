@@ -151,3 +151,21 @@ def test_eigenvalues_converge_in_the_mesh_size():
         order = np.polyfit(np.log(sizes[1:]), np.log(d), 1)[0]
         assert order >= 1.0 - 0.2, (key, vals, order)
         assert d[-1] <= 2e-4 * abs(vals[-1]), (key, vals)
+
+
+def translation_table(sizes=(0.08, 0.04, 0.02, 0.01)) -> None:
+    """Print :data:`TRANSLATIONS`: the translations' eigenvalues and the equilibrium residual over the mesh size."""
+    print("| h | max abs(lambda_translation) / abs(lambda_2) | lambda_2 | residual zeta / k | residual b |")
+    print("|---|---|---|---|---|")
+    for h in sizes:
+        r = iterate(PARAMS, TravelingSettings(mode="fixed-point", mesh_size=h, n=600, tol=1e-10))
+        pr = MovingFrameProblem(PARAMS, r.shape, h)
+        sp = spectrum(pr)
+        lam2 = sp.leading[(2, "even")].eigenvalue.real
+        tr = max(abs(m.eigenvalue) for m in sp.translations)
+        print(f"| {h:g} | {tr / abs(lam2):.3e} | {lam2:.4f} | {sp.equilibrium_residual[0] / pr.k:.3e} | "
+              f"{sp.equilibrium_residual[1]:.3e} |", flush=True)
+
+
+if __name__ == "__main__":
+    translation_table()
