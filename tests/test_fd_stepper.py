@@ -309,8 +309,8 @@ def _paper_dt_table() -> None:
     res = {n: paper_dt_run(n).diagnostics() for n in (*PAPER_DT_NS, 80)}
     print("| h | xc | area_subcell | abs(xc - xc(1/80)) | abs(area - area(1/80)) |\n|---|---|---|---|---|")
     for n in PAPER_DT_NS:
-        print(f"| 1/{n} | {res[n]['xc']:.6f} | {res[n]['area_subcell']:.6f} | "
-              f"{abs(res[n]['xc'] - res[80]['xc']):.3e} | {abs(res[n]['area_subcell'] - res[80]['area_subcell']):.3e} |")
+        dx, da = abs(res[n]["xc"] - res[80]["xc"]), abs(res[n]["area_subcell"] - res[80]["area_subcell"])
+        print(f"| 1/{n} | {res[n]['xc']:.6f} | {res[n]['area_subcell']:.6f} | {dx:.3e} | {da:.3e} |")
     print(f"| 1/80 | {res[80]['xc']:.6f} | {res[80]['area_subcell']:.6f} | | |")
 
 

@@ -12,6 +12,8 @@ from fem_cell.traveling.fixedpoint import TravelingSettings, iterate
 from fem_cell.traveling.shooting import solve_shape
 from fem_cell.traveling.stability import MODES_N, MovingFrameProblem, spectrum
 
+from conftest import table_bound
+
 PARAMS = ModelParams()
 
 
@@ -52,15 +54,25 @@ def flux_problem():
     return r, pr, spectrum(pr)
 
 
+#: ``python tests/test_traveling_stability.py`` (docs/branch.md): over the mesh size h (n = 600, the fixture's
+#: settings), the largest translation eigenvalue over |lambda_2| (order 2 down to h = 0.02; at 0.01, where the
+#: spectrum is the shift-invert one, it is back at 5e-5) and the equilibrium residual's zeta part over k (order 0.8).
+TRANSLATION_HS = (0.08, 0.04, 0.02, 0.01)
+TRANSLATIONS = {"translation": (9.134e-05, 2.287e-05, 2.833e-06, 4.590e-05),
+                "residual": (3.159e-04, 2.631e-04, 1.086e-04, 6.480e-05)}
+
+
 def test_translations_are_neutral_and_the_rest_decays(flux_problem):
     """With b responding: the two translations (mode 1 even = x, odd = y) are neutral up to the discretisation
-    (measured 6e-4 at h = 0.05, against lambda_2 = -18.6), every other mode decays."""
+    (at the fixture's h = 0.08: below the fitted model of :data:`TRANSLATIONS`, against lambda_2 = -18.6),
+    every other mode decays."""
     _, pr, sp = flux_problem
     lam2 = sp.leading[(2, "even")].eigenvalue.real
     assert lam2 < -10
     assert {m.parity for m in sp.translations} == {"even", "odd"}
+    bound = table_bound(TRANSLATION_HS, TRANSLATIONS["translation"], 0.08)
     for m in sp.translations:
-        assert abs(m.eigenvalue) < 1e-3 * abs(lam2), m
+        assert abs(m.eigenvalue) < bound * abs(lam2), (m, bound)
     assert sp.stable
     # every mode n = 0..8 (and both parities for n >= 1) is found, in order of n
     for n in MODES_N:
@@ -71,8 +83,12 @@ def test_translations_are_neutral_and_the_rest_decays(flux_problem):
     for n in range(2, 9):
         e, o = sp.leading[(n, "even")].eigenvalue, sp.leading[(n, "odd")].eigenvalue
         assert abs(e - o) <= 1e-2 * abs(e), (n, e, o)
-    # the traveling domain is a steady state of the linearised problem's discretisation up to O(h)
-    assert sp.equilibrium_residual[0] < 0.02 * pr.k and sp.equilibrium_residual[1] < 1e-9
+    # the traveling domain is a steady state of the linearised problem's discretisation: its boundary rows up to
+    # the discretisation (the fitted model of TRANSLATIONS), its b rows to round-off (the b it solved; 1.5e-13 to
+    # 1.8e-13 at every h of the table, against b0 = 20)
+    bound = table_bound(TRANSLATION_HS, TRANSLATIONS["residual"], 0.08)
+    res_zeta, res_b = sp.equilibrium_residual[:2]
+    assert res_zeta < bound * pr.k and res_b < 1e-9, (sp.equilibrium_residual, bound)
 
 
 def test_b_columns_match_central_differences(flux_problem):
