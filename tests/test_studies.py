@@ -125,7 +125,9 @@ def test_settled_state_is_exact_on_linear_data(tmp_path):
 #: family's largest relative error against the traveling domain. Not converging to 0: at T = 0.6 the cell has
 #: not settled, and that part of the error does not shrink with h.
 WORK_PRECISION_HS = (1 / 10, 1 / 20, 1 / 30)
-WORK_PRECISION = {"FE P1 first order": (1.0, 1.0, 1.0), "FE P1 second order": (1.0, 1.0, 1.0), "FD": (1.0, 1.0, 1.0)}
+WORK_PRECISION = {"FE P1 first order": (4.6058e-02, 1.8066e-02, 1.1177e-02),
+                  "FE P1 second order": (9.4535e-03, 5.7829e-03, 6.1293e-03),
+                  "FD": (4.3418e-02, 1.6031e-02, 1.1155e-02)}
 
 
 def work_precision_errors(tmp_path, hs=WORK_PRECISION_HS) -> dict[str, list[float]]:
