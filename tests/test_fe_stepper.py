@@ -304,11 +304,10 @@ def _contour_measures(stepper):
     return polygon_area(poly), polygon_perimeter(poly), polygon_centroid(poly)[0]
 
 
-#: ``python tests/test_fe_stepper.py seed-shapes`` (docs/fe_solver.md): |FE - FD| of the zero-contour area,
-#: perimeter and xc of each seed shape at t = 0.5556, both at grid h (FE mesh 1.5 h), h in SEED_HS.
+#: The levels of ``python tests/test_fe_stepper.py seed-shapes``: |FE - FD| of the zero-contour area, perimeter and
+#: xc of each seed shape at t = 0.5556, both at grid h (FE mesh 1.5 h).
 SEED_HS = (1 / 10, 1 / 15, 1 / 20, 1 / 30)
-SEED_TABLE = {shape: {"area": (1.0, 1.0, 1.0, 1.0), "perimeter": (1.0, 1.0, 1.0, 1.0), "xc": (1.0, 1.0, 1.0, 1.0)}
-              for shape in ("circle", "ellipse", "peanut", "petal")}
+SEED_SHAPES = ("circle", "ellipse", "peanut", "petal")
 
 
 def seed_shape_differences(shape: str, h: float) -> dict[str, float]:
@@ -329,21 +328,19 @@ def seed_shape_differences(shape: str, h: float) -> dict[str, float]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("shape", sorted(SEED_TABLE))
+@pytest.mark.parametrize("shape", SEED_SHAPES)
 def test_seed_shapes_fe_agrees_with_fd(shape):
-    """The four seed shapes at default settings (h = 1/30, mesh 0.05) to t = 0.5556, FE against the FD reference,
-    both measured by their zero-contour polygons: each difference (the two methods' errors, FD's first order)
-    below the fitted model of its measured table over h (:data:`SEED_TABLE`)."""
+    """The four seed shapes at default settings to t = 0.5556, FE against the FD reference, both measured by
+    their zero-contour polygons. Tolerances from the circle's convergence table (docs/fe_solver.md): FD at
+    h = 1/30 is off the fine FE reference by 3.6e-3 (area), 9.5e-3 (perimeter), 4.9e-3 (xc), and the FE run
+    by less; twice their sum is allowed."""
     from fem_cell.scene import load_scene
 
     from conftest import SCENES
 
     sc = load_scene(SCENES / f"{shape}.toml")
-    assert sc.h == pytest.approx(1 / 30) and sc["method.fe.mesh_size"] == pytest.approx(0.05)  # the table's level
     diff = seed_shape_differences(shape, sc.h)
-    for key, value in diff.items():
-        bound = table_bound(SEED_HS, SEED_TABLE[shape][key], 1 / 30)
-        assert value < bound, f"{shape}, {key}: |FE - FD| {value:.3e} >= {bound:.3e}"
+    assert diff["area"] < 0.015 and diff["perimeter"] < 0.03 and diff["xc"] < 0.03, diff
 
 
 def _options_table() -> None:
@@ -359,10 +356,10 @@ def _options_table() -> None:
 
 
 def _seed_table() -> None:
-    """Print :data:`SEED_TABLE`."""
+    """Print the table of |FE - FD| of the seed shapes over SEED_HS."""
     print("| shape | quantity | " + " | ".join(f"h = 1/{round(1 / h)}" for h in SEED_HS) + " | rate |")
     print("|---|---|" + "---|" * (len(SEED_HS) + 1))
-    for shape in SEED_TABLE:
+    for shape in SEED_SHAPES:
         rows = [seed_shape_differences(shape, h) for h in SEED_HS]
         for key in ("area", "perimeter", "xc"):
             col = [r[key] for r in rows]
