@@ -139,6 +139,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                        "continued outward: O(d^2) at a distance d; straight-sided meshes, curved ones use 'b0') or "
                        "'b0' (the boundary value: O(d), which leaves an O(h) error in the flux that a smaller dt "
                        "does not remove)", choices=("extrapolate", "b0")),
+        "transfer": Key("str", "recovered", "how a P1 b is read at the new mesh's nodes: 'recovered' (the P1 "
+                        "values corrected by nodal gradients recovered from b: the interpolation's O(h^2) bias "
+                        "cancelled, the bias that otherwise adds up over the remeshes of a run) or "
+                        "'interpolate' (the P1 function as it is); P2 and curved meshes: as they are",
+                        choices=("recovered", "interpolate")),
         "transport": Key("str", "weno5", "one-sided differences of the level set's Godunov transport: 'weno5' "
                          "(fifth order where psi is smooth, Jiang-Peng) or 'eno2' (second order, the paper's)",
                          choices=("weno5", "eno2")),

@@ -79,12 +79,49 @@ def test_moving_disk_p2_curved_bdf2_second_order(disk_geo):
         assert getattr(rows[-1], field) < _bound("moving P2 curved BDF2", field, hs[-1]), f"{field}: {rows[-1]}"
 
 
+#: P1 BDF2, dt = h, on the exact shrinking disk (``python -m fem_cell.fe.verify --disks``'s case), the b_l2 and
+#: flux-integral errors by transfer rule (``moving_disk_errors(h, 2 * 2**i, scheme="bdf2", transfer=...)``):
+#:   h        interpolate           recovered
+#:   0.1      1.247e-03  1.223e-01  1.791e-03  1.820e-01
+#:   0.05     2.169e-04  1.715e-02  4.904e-04  5.050e-02
+#:   0.025    4.020e-05  6.248e-03  1.119e-04  1.142e-02
+#:   0.0125   4.693e-05  6.355e-03  2.660e-05  2.751e-03
+#: The plain evaluation's O(h^2) error per remesh, h / dt = 1 remeshes per unit h, stalls at 0.0125; the
+#: recovered transfer's is O(h^3) inside and the run converges at order 2 (1.87, 2.13, 2.07 in b).
+MOVING_P1_BDF2_HS = (0.1, 0.05, 0.025)
+
+
+def test_moving_disk_p1_bdf2_recovered_transfer_second_order(disk_geo):
+    """P1 BDF2, dt = h, the default (recovered) transfer: second order in b and in the flux integral
+    (least-squares 2.0 and 2.0 over these levels, the table above)."""
+    hs = MOVING_P1_BDF2_HS
+    rows = [moving_disk_errors(h, 2 * 2**i, scheme="bdf2", geo=disk_geo, transfer="recovered")
+            for i, h in enumerate(hs)]
+    for field in ("b_l2", "flux_int"):
+        rate = _rate(rows, field)
+        assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
+
+
+@pytest.mark.slow
+def test_moving_disk_p1_bdf2_plain_transfer_stalls_where_recovered_converges(disk_geo):
+    """One level further (h = 0.0125) the plain P1 evaluation stalls (its per-remesh O(h^2) error, h/dt
+    remeshes) while the recovered transfer keeps order 2: the last level's rate in b."""
+    hs = MOVING_P1_BDF2_HS + (0.0125,)
+    last = {}
+    for rule in ("interpolate", "recovered"):
+        rows = [moving_disk_errors(h, 2 * 2**i, scheme="bdf2", geo=disk_geo, transfer=rule) for i, h in enumerate(hs)]
+        last[rule] = math.log(rows[-2].b_l2 / rows[-1].b_l2) / math.log(hs[-2] / hs[-1])
+    assert last["recovered"] >= 2 - 0.2, last
+    assert last["interpolate"] < 1.0, last
+
+
 def test_moving_disk_p1_bdf1_first_order_preasymptotic(disk_geo):
     """P1 BDF1, dt = h: first order; at these coarse levels the measured rate is 0.77-0.84
     (the per-level rates rise 0.73, 0.84, 0.92 toward 1, docs/fe_solver.md), so 0.7 is asserted here
-    and the asymptotic >= 0.8 on finer levels in the slow tier."""
+    and the asymptotic >= 0.8 on finer levels in the slow tier. The table is of the plain transfer, so
+    these runs use it."""
     hs = (0.1, 0.05, 0.025, 0.0125)
-    rows = [moving_disk_errors(h, 2 * 2**i, geo=disk_geo) for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 2 * 2**i, geo=disk_geo, transfer="interpolate") for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 0.7, f"{field}: observed rate {rate:.2f}: {rows}"
@@ -94,7 +131,7 @@ def test_moving_disk_p1_bdf1_first_order_preasymptotic(disk_geo):
 @pytest.mark.slow
 def test_moving_disk_p1_bdf1_first_order_asymptotic(disk_geo):
     hs = (0.05, 0.025, 0.0125, 0.00625)
-    rows = [moving_disk_errors(h, 4 * 2**i, geo=disk_geo) for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 4 * 2**i, geo=disk_geo, transfer="interpolate") for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 1 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"

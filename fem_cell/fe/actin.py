@@ -12,7 +12,8 @@ form is compiled once per degree and reused on every mesh)::
 with ``b = b0`` on the boundary and ``f = params.diffusion_factor``.
 ``b1, b2`` are the previous time levels, moved from the previous mesh by
 :meth:`ActinSolver.set_mesh` with :func:`fem_cell.fe.transfer.transfer`
-(points outside the old mesh: ``method.fe.outside``, :mod:`fem_cell.fe.transfer`).
+(points outside the old mesh: ``method.fe.outside``; P1 values read by ``method.fe.transfer``;
+:mod:`fem_cell.fe.transfer`).
 
 Newton: Jacobian by ``ufl.derivative``, PETSc's own sparse LU (nested dissection), the update with homogeneous
 Dirichlet rows, converged when ``max|db| <= rtol max|b|`` (or the residual
@@ -33,7 +34,7 @@ from petsc4py import PETSc
 from . import dolfinx_compat as compat
 from .flux import BoundaryFlux, boundary_flux
 from .meshing import CellMesh
-from .transfer import OUTSIDE_RULES, TransferInfo, transfer
+from .transfer import OUTSIDE_RULES, TRANSFER_RULES, TransferInfo, transfer
 from ..model import ModelParams
 from ..scene import SCHEMA, default
 
@@ -89,18 +90,23 @@ class ActinSolver:
         Newton tolerances (relative increment, absolute residual).
     max_it : int
         Newton iterations before giving up.
+    outside, transfer_rule : str
+        How the previous levels are moved to a new mesh (:func:`fem_cell.fe.transfer.transfer`'s
+        ``outside`` and ``rule``).
     """
 
     def __init__(self, params: ModelParams, degree: int = default("method.fe.degree"),
                  scheme: str = default("method.fe.time_scheme"), rtol: float = default("method.fe.newton_rtol"),
                  atol: float = 1e-12, max_it: int = default("method.fe.newton_max_it"),
-                 outside: str = default("method.fe.outside")):
+                 outside: str = default("method.fe.outside"), transfer_rule: str = default("method.fe.transfer")):
         if degree not in (1, 2):
             raise ValueError(f"degree must be 1 or 2, got {degree}")
         if scheme not in TIME_SCHEMES:
             raise ValueError(f"scheme must be one of {TIME_SCHEMES}, got {scheme!r}")
         if outside not in OUTSIDE_RULES:
             raise ValueError(f"outside must be one of {OUTSIDE_RULES}, got {outside!r}")
+        if transfer_rule not in TRANSFER_RULES:
+            raise ValueError(f"transfer_rule must be one of {TRANSFER_RULES}, got {transfer_rule!r}")
         if not (rtol > 0 and atol >= 0 and max_it >= 1):
             raise ValueError(f"need rtol > 0, atol >= 0, max_it >= 1; got {rtol}, {atol}, {max_it}")
         self.params = params
@@ -108,6 +114,7 @@ class ActinSolver:
         self.scheme = scheme
         self.rtol, self.atol, self.max_it = rtol, atol, int(max_it)
         self.outside = outside
+        self.transfer_rule = transfer_rule
         self.cell_mesh: CellMesh | None = None
         self.dt_prev: float | None = None  # step size that produced b1 from b2
         self._have_b2 = False
@@ -151,7 +158,7 @@ class ActinSolver:
             omass = self._mass(self.b) if np.array_equal(self.b.x.array, self.b1.x.array) else self._mass(self.b1)
             oarea = self._area
             moved = transfer([self.b1, self.b2] if self._have_b2 else [self.b1], self.cell_mesh.mesh, V,
-                             self.params.b0, outside=self.outside)
+                             self.params.b0, outside=self.outside, rule=self.transfer_rule)
         self.cell_mesh, self.V, self.b = cell_mesh, V, b
         if moved is None:
             self.b1, self.b2 = fem.Function(V), fem.Function(V)

@@ -125,6 +125,49 @@ def _evaluate(u, dofs, cells, lam, degree):  # pragma: no cover - compiled
     return out
 
 
+@njit(cache=True)
+def _nodal_gradients(u, X, tri):  # pragma: no cover - compiled
+    """Area-weighted average, at each vertex, of the P1 gradients of the triangles around it."""
+    n = X.shape[0]
+    G = np.zeros((n, 2))
+    W = np.zeros(n)
+    for c in range(tri.shape[0]):
+        i0, i1, i2 = tri[c, 0], tri[c, 1], tri[c, 2]
+        ax, ay = X[i1, 0] - X[i0, 0], X[i1, 1] - X[i0, 1]
+        bx, by = X[i2, 0] - X[i0, 0], X[i2, 1] - X[i0, 1]
+        det = ax * by - ay * bx
+        d1, d2 = u[i1] - u[i0], u[i2] - u[i0]
+        # det * gradient, and the weight |det|: the average is sum(|det| g) / sum(|det|)
+        gx, gy = d1 * by - d2 * ay, -d1 * bx + d2 * ax
+        sgn = 1.0 if det > 0 else -1.0
+        for i in (i0, i1, i2):
+            G[i, 0] += sgn * gx
+            G[i, 1] += sgn * gy
+            W[i] += abs(det)
+    for i in range(n):
+        if W[i] > 0:
+            G[i, 0] /= W[i]
+            G[i, 1] /= W[i]
+    return G
+
+
+@njit(cache=True)
+def _evaluate_recovered(u, G, X, dofs, cells, lam):  # pragma: no cover - compiled
+    """``sum_k lambda_k (u_k + G_k . (x - x_k) / 2)`` at ``x = sum_k lambda_k x_k``."""
+    n = cells.shape[0]
+    out = np.empty(n)
+    for p in range(n):
+        c = cells[p]
+        px = lam[p, 0] * X[dofs[c, 0], 0] + lam[p, 1] * X[dofs[c, 1], 0] + lam[p, 2] * X[dofs[c, 2], 0]
+        py = lam[p, 0] * X[dofs[c, 0], 1] + lam[p, 1] * X[dofs[c, 1], 1] + lam[p, 2] * X[dofs[c, 2], 1]
+        v = 0.0
+        for k in range(3):
+            i = dofs[c, k]
+            v += lam[p, k] * (u[i] + 0.5 * (G[i, 0] * (px - X[i, 0]) + G[i, 1] * (py - X[i, 1])))
+        out[p] = v
+    return out
+
+
 class CellLocator:
     """Triangles and barycentric coordinates of points in a straight-sided P1 or P2 space's mesh.
 
@@ -145,7 +188,7 @@ class CellLocator:
         self.degree = degree
         nd = 3 if degree == 1 else 6
         self.dofs = np.ascontiguousarray(compat.cell_dofs(V), dtype=np.int64)
-        X = self._X = V.tabulate_dof_coordinates()[:, :2]
+        X = self._X = np.ascontiguousarray(V.tabulate_dof_coordinates()[:, :2])
         self._boundary = None
         tri = np.ascontiguousarray(X[self.dofs[:, :3]])
         self.aff = _affine(tri)
@@ -194,3 +237,23 @@ class CellLocator:
                  ) -> NDArray[np.float64]:
         """Values of the function with dof values ``u`` at located points (all ``cells >= 0``)."""
         return _evaluate(np.ascontiguousarray(u, dtype=float), self.dofs, cells, lam, self.degree)
+
+    def nodal_gradients(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(N, 2)``: at each vertex of a P1 space, the area-weighted mean gradient of its triangles."""
+        if self.degree != 1:
+            raise ValueError("CellLocator.nodal_gradients: P1 spaces only")
+        return _nodal_gradients(np.ascontiguousarray(u, dtype=float), self._X, self.dofs)
+
+    def evaluate_recovered(self, u: NDArray[np.float64], gradients: NDArray[np.float64],
+                           cells: NDArray[np.int32], lam: NDArray[np.float64]) -> NDArray[np.float64]:
+        r"""P1 values at located points, corrected by nodal gradients ``G`` (:meth:`nodal_gradients`).
+
+        ``sum_k lambda_k (u_k + G_k . (x - x_k) / 2)``: with the exact gradients this is exact for
+        quadratics (the interpolant's error ``1/2 sum_k lambda_k d_k^T H d_k``, ``d_k = x_k - x``, is
+        cancelled by the gradients' ``-1/2 sum_k lambda_k d_k^T H d_k``), so a recovered gradient's error
+        enters multiplied by the cell size.
+        """
+        if self.degree != 1:
+            raise ValueError("CellLocator.evaluate_recovered: P1 spaces only")
+        return _evaluate_recovered(np.ascontiguousarray(u, dtype=float), np.ascontiguousarray(gradients),
+                                   self._X, self.dofs, cells, lam)

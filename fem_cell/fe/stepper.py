@@ -95,6 +95,7 @@ class FEOptions:
     newton_max_it: int
     coupling: str
     outside: str
+    transfer: str
     transport: str
     contour: str
     reinit_area: str
@@ -207,7 +208,7 @@ class FEStepper:
         self.solver = None
         if p.solves_b:
             self.solver = ActinSolver(p, degree=o.degree, scheme=o.b_scheme, rtol=o.newton_rtol,
-                                      max_it=o.newton_max_it, outside=o.outside)
+                                      max_it=o.newton_max_it, outside=o.outside, transfer_rule=o.transfer)
         self.timer = StageTimer(STAGES)
         self.control = StepControl(o.cfl, self.h)
         self.motion = LevelSetMotion(p, o.semi_implicit, o.transport)

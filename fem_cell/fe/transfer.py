@@ -9,7 +9,16 @@ boundary edge continued to the point (``outside = "extrapolate"``: an
 O(d^2) error, exact for polynomials of the element's degree); the
 alternative ``"b0"``, the boundary value, errs by O(d |grad b|), and over a
 run that leaves an O(h) error in the flux that a smaller dt does not remove
-(``tests/test_fe_actin.py``, the growing exact disk). On straight-sided meshes the points are located
+(``tests/test_fe_actin.py``, the growing exact disk).
+
+Evaluating a P1 function at new points errs by ``-1/2 sum_k lambda_k d_k^T H d_k`` (``d_k`` from the
+point to the cell's vertices, H the Hessian of b): O(h^2) every step and of one sign where b is convex,
+so over the ``T / dt`` remeshes of a run it adds up to ``O(h^2 / dt)``. The default ``rule =
+"recovered"`` cancels that term with nodal gradients recovered from b itself (the area-weighted mean of
+the triangles' gradients at each vertex, :meth:`fem_cell.fe.locate.CellLocator.evaluate_recovered`):
+exact for quadratics when the gradients are, and its error is the gradients' error times the cell size
+(``tests/test_fe_transfer.py`` measures both rules' orders). ``"interpolate"`` is the plain evaluation;
+P2 spaces are evaluated as they are (already exact for quadratics). On straight-sided meshes the points are located
 by :class:`fem_cell.fe.locate.CellLocator` (the same cells and values as DOLFINx's point evaluation,
 ``tests/test_fe_locate.py``), on curved ones by DOLFINx.
 
@@ -76,10 +85,12 @@ class TransferInfo(NamedTuple):
 
 #: What new dofs outside the old mesh get (``method.fe.outside``).
 OUTSIDE_RULES = SCHEMA["method.fe"]["outside"].choices
+#: How P1 values are read at the new dofs (``method.fe.transfer``).
+TRANSFER_RULES = SCHEMA["method.fe"]["transfer"].choices
 
 
 def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
-             outside: str = default("method.fe.outside")) -> Transferred:
+             outside: str = default("method.fe.outside"), rule: str = default("method.fe.transfer")) -> Transferred:
     """Move functions from ``old_mesh`` onto ``new_space``; new dofs outside the old mesh by the ``outside`` rule.
 
     Parameters
@@ -96,6 +107,10 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
         ``"b0"``: the boundary value (an O(d) error at a distance d outside, where b continues with
         its boundary slope). ``"extrapolate"``: the polynomial of the old cell at the nearest boundary
         edge, extended to the point (O(d^2) for P1); on straight-sided meshes only, curved meshes use ``"b0"``.
+    rule : {"recovered", "interpolate"}
+        P1 on straight-sided meshes: ``"recovered"`` corrects the interpolated values with recovered nodal
+        gradients (the module docstring), ``"interpolate"`` evaluates the P1 function as it is. Other
+        spaces are evaluated as they are.
 
     Returns
     -------
@@ -103,6 +118,8 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
     """
     if outside not in OUTSIDE_RULES:
         raise ValueError(f"outside must be one of {OUTSIDE_RULES}, got {outside!r}")
+    if rule not in TRANSFER_RULES:
+        raise ValueError(f"rule must be one of {TRANSFER_RULES}, got {rule!r}")
     pts = new_space.tabulate_dof_coordinates()[:, :2]
     old_space = levels[0].function_space
     if compat.geometry_degree(old_mesh) == 1 and compat.element_degree(old_space) in (1, 2):
@@ -112,8 +129,12 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
         cells, lam = loc.locate(pts)
         inside = cells >= 0
 
-        def values(u):
-            return loc.evaluate(u.x.array, cells[inside], lam[inside])
+        if rule == "recovered" and loc.degree == 1:
+            def values(u, c, lm):
+                return loc.evaluate_recovered(u.x.array, loc.nodal_gradients(u.x.array), c, lm)
+        else:
+            def values(u, c, lm):
+                return loc.evaluate(u.x.array, c, lm)
     else:
         # curved cells: DOLFINx's interpolation between the meshes (0.9+), b0 outside the old one (a curved
         # cell's polynomial cannot be continued through its affine map)
@@ -125,9 +146,9 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
     out = []
     for u in levels:
         vals = np.full(len(pts), b0)
-        vals[inside] = values(u)
+        vals[inside] = values(u, cells[inside], lam[inside])
         if beyond is not None:
-            vals[~inside] = loc.evaluate(u.x.array, *beyond)
+            vals[~inside] = values(u, *beyond)
         f = fem.Function(new_space)
         f.x.array[:] = vals
         out.append(f)

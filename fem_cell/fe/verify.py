@@ -117,7 +117,8 @@ def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5
 
 def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, scheme: str = "bdf1",
                        t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None,
-                       outside: str = default("method.fe.outside"), geo: str | Path | None = None) -> Errors:
+                       outside: str = default("method.fe.outside"), geo: str | Path | None = None,
+                       transfer: str = default("method.fe.transfer")) -> Errors:
     """The exact self-similar disk on its prescribed circle, remeshed every step.
 
     Starts from the exact b at ``t0`` and takes ``nsteps`` equal steps to
@@ -126,13 +127,13 @@ def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, s
     mesh) and grows before (e.g. ``t0, t1 = 0.05, 0.15``: the transfer's
     ``outside`` rule sets b at the dofs the boundary has passed). ``geo`` is
     the disk's ``.geo`` file (default :func:`disk_geo`), meshed at radius
-    ``R(t)`` every step.
+    ``R(t)`` every step; ``transfer`` is the rule b is moved by (``method.fe.transfer``).
     """
     d = disk or ShrinkingDisk()
     p = ModelParams(b0=d.b0, gamma=d.gamma, flux_form="half")
     start = time.perf_counter()
     dt = (t1 - t0) / nsteps
-    solver = ActinSolver(p, degree=degree, scheme=scheme, outside=outside)
+    solver = ActinSolver(p, degree=degree, scheme=scheme, outside=outside, transfer_rule=transfer)
     geo = geo or disk_geo()
     cm = mesh_geo(geo, h, order=order, R=d.R(t0))
     solver.set_mesh(cm)
