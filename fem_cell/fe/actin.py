@@ -8,6 +8,9 @@ form is compiled once per degree and reused on every mesh)::
 * time step (``c_t = 1/dt``): backward Euler ``(a0, a1, a2) = (1, -1, 0)``
   or variable-step BDF2, for ``b_t = f Laplacian(b^2/2) - gamma b``;
 * steady moving frame (``c_t = 0``): ``f div(b grad b) + k b_x - gamma b = 0``,
+* on a mesh whose nodes move (``ale=True``, :mod:`fem_cell.fe.ale`): the levels are the values at the
+  same nodes, so the weights give ``db/dt`` along the nodes, and ``- w . grad b v`` is added with the
+  node velocity ``w`` from the same weights applied to the nodes' positions,
 
 with ``b = b0`` on the boundary and ``f = params.diffusion_factor``.
 ``b1, b2`` are the previous time levels, moved from the previous mesh by
@@ -93,12 +96,15 @@ class ActinSolver:
     outside, transfer_rule : str
         How the previous levels are moved to a new mesh (:func:`fem_cell.fe.transfer.transfer`'s
         ``outside`` and ``rule``).
+    ale : bool
+        Meshes may also be moved (:meth:`move_mesh`); the residual then has the node-velocity term.
     """
 
     def __init__(self, params: ModelParams, degree: int = default("method.fe.degree"),
                  scheme: str = default("method.fe.time_scheme"), rtol: float = default("method.fe.newton_rtol"),
                  atol: float = 1e-12, max_it: int = default("method.fe.newton_max_it"),
-                 outside: str = default("method.fe.outside"), transfer_rule: str = default("method.fe.transfer")):
+                 outside: str = default("method.fe.outside"), transfer_rule: str = default("method.fe.transfer"),
+                 ale: bool = False):
         if degree not in (1, 2):
             raise ValueError(f"degree must be 1 or 2, got {degree}")
         if scheme not in TIME_SCHEMES:
@@ -115,6 +121,10 @@ class ActinSolver:
         self.rtol, self.atol, self.max_it = rtol, atol, int(max_it)
         self.outside = outside
         self.transfer_rule = transfer_rule
+        self.ale = bool(ale)
+        # with ale: the geometry node positions b1 and b2 belong to, and the dof -> node pair map
+        self._G1 = self._G2 = None
+        self._dof_nodes = None
         self.cell_mesh: CellMesh | None = None
         self.dt_prev: float | None = None  # step size that produced b1 from b2
         self._have_b2 = False
@@ -154,11 +164,15 @@ class ActinSolver:
         b = fem.Function(V)
         moved = None
         if self.cell_mesh is not None and initial is None:
-            # b1 is the last accepted b (advance_levels), so its mass is that of b
-            omass = self._mass(self.b) if np.array_equal(self.b.x.array, self.b1.x.array) else self._mass(self.b1)
-            oarea = self._area
-            moved = transfer([self.b1, self.b2] if self._have_b2 else [self.b1], self.cell_mesh.mesh, V,
-                             self.params.b0, outside=self.outside, rule=self.transfer_rule)
+            if self.ale:
+                moved, omass, oarea = self._transfer_moved(V)
+            else:
+                # b1 is the last accepted b (advance_levels), so its mass is that of b
+                omass = (self._mass(self.b) if np.array_equal(self.b.x.array, self.b1.x.array)
+                         else self._mass(self.b1))
+                oarea = self._area
+                moved = transfer([self.b1, self.b2] if self._have_b2 else [self.b1], self.cell_mesh.mesh, V,
+                                 self.params.b0, outside=self.outside, rule=self.transfer_rule)
         self.cell_mesh, self.V, self.b = cell_mesh, V, b
         if moved is None:
             self.b1, self.b2 = fem.Function(V), fem.Function(V)
@@ -166,6 +180,8 @@ class ActinSolver:
             self.b1 = moved.functions[0]
             self.b2 = moved.functions[1] if len(moved.functions) > 1 else fem.Function(V)
         self.b.name = "b"
+        if self.ale:
+            self.wx, self.wy = fem.Function(V), fem.Function(V)
         self._make_forms()
         info = None
         if moved is None:
@@ -176,7 +192,61 @@ class ActinSolver:
         self.b.x.array[:] = self.b1.x.array
         self.b.x.array[self.bdofs] = self.params.b0
         self._flux = None
+        if self.ale:
+            self._G1 = self._G2 = self._geometry().copy()
+            self._dof_nodes = self._dof_node_pairs()
         return info
+
+    # -- moving meshes (ale) ----------------------------------------------------
+    def _geometry(self) -> np.ndarray:
+        return self.cell_mesh.mesh.geometry.x[:, :2]
+
+    def _set_geometry(self, x: np.ndarray) -> None:
+        self.cell_mesh.mesh.geometry.x[:, :2] = x
+
+    def _dof_node_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """For each dof the two geometry nodes whose mean is its position (a vertex twice, or an edge)."""
+        cd = compat.cell_dofs(self.V)
+        g = np.asarray(compat.geometry_dofmap(self.cell_mesh.mesh), dtype=np.int64)
+        na = np.empty(len(self.b.x.array), dtype=np.int64)
+        nb = np.empty_like(na)
+        for k in range(3):
+            na[cd[:, k]] = nb[cd[:, k]] = g[:, k]
+        if cd.shape[1] == 6:  # edge dof 3 + k lies opposite vertex k (DOLFINx's P2 order)
+            for k in range(3):
+                na[cd[:, 3 + k]], nb[cd[:, 3 + k]] = g[:, (k + 1) % 3], g[:, (k + 2) % 3]
+        return na, nb
+
+    def _dof_positions(self, x: np.ndarray) -> np.ndarray:
+        na, nb = self._dof_nodes
+        return 0.5 * (x[na] + x[nb])
+
+    def _transfer_moved(self, V: Any):
+        """Transfer from a moved mesh: each level from the mesh at the positions it belongs to."""
+        self._set_geometry(self._G1)
+        oarea = float(fem.assemble_scalar(self._area_form))
+        omass = self._mass(self.b1)
+        m1 = transfer([self.b1], self.cell_mesh.mesh, V, self.params.b0, outside=self.outside,
+                      rule=self.transfer_rule)
+        if not self._have_b2:
+            return m1, omass, oarea
+        self._set_geometry(self._G2)
+        m2 = transfer([self.b2], self.cell_mesh.mesh, V, self.params.b0, outside=self.outside,
+                      rule=self.transfer_rule)
+        return m1._replace(functions=m1.functions + m2.functions), omass, oarea
+
+    def move_mesh(self, cell_mesh: CellMesh, x: np.ndarray) -> None:
+        """Move the current mesh's nodes to ``x`` (its geometry's node order); b keeps its nodal values.
+
+        ``cell_mesh`` is the same mesh with its new boundary (:meth:`fem_cell.fe.ale.MovingMesh.place`).
+        The next :meth:`step` takes the node velocity from these positions and those of the levels.
+        """
+        if not self.ale or cell_mesh.mesh is not self.cell_mesh.mesh:
+            raise ValueError("move_mesh: needs ale=True and the current mesh")
+        self._set_geometry(x)
+        self.cell_mesh = cell_mesh
+        self._area = float(fem.assemble_scalar(self._area_form))
+        self._flux = None
 
     def _make_forms(self) -> None:
         V, msh, p = self.V, self.cell_mesh.mesh, self.params
@@ -191,6 +261,8 @@ class ActinSolver:
             F = (self.c_t * (self.a0 * b + self.a1 * b1 + self.a2 * b2) * v
                  + f * b * ufl.inner(ufl.grad(b), ufl.grad(v))
                  - self.k * b.dx(0) * v + gamma * b * v) * ufl.dx
+            if self.ale:  # db/dt at a fixed point = db/dt along the nodes - w . grad b
+                F = F - (self.wx * b.dx(0) + self.wy * b.dx(1)) * v * ufl.dx
             J = ufl.derivative(F, b, du)
             forms = {"F": compat.form(F), "J": compat.form(J), "M": compat.form(b * ufl.dx),
                      "A": compat.form(c(1.0) * ufl.dx(domain=msh)), "ds": compat.form(v * ufl.ds)}
@@ -199,15 +271,20 @@ class ActinSolver:
                 # of b, b1, b2 each form takes, in its order, and the constants (their values are set per
                 # solve; the C++ constants do not belong to a mesh)
                 role = {id(b): "b", id(b1): "b1", id(b2): "b2"}
+                if self.ale:
+                    role.update({id(self.wx): "wx", id(self.wy): "wy"})
                 self._layouts = {cmap: {k: (fm, [role[id(u)] for u in compat.form_coefficients(fm)],
                                             list(compat.form_constants(fm)))
                                         for k, fm in forms.items()}}
         else:
             funcs = {"b": b, "b1": b1, "b2": b2}
+            if self.ale:
+                funcs.update(wx=self.wx, wy=self.wy)
             rank = {"F": 1, "J": 2, "M": 0, "A": 0, "ds": 1}
             forms = {k: compat.rebind(fm, [V] * rank[k], [funcs[r] for r in roles], consts, msh)
                      for k, (fm, roles, consts) in layouts.items()}
         self.F_form, self.J_form, self._M_form, self._bmass_form = forms["F"], forms["J"], forms["M"], forms["ds"]
+        self._area_form = forms["A"]
         self._area = float(fem.assemble_scalar(forms["A"]))
         self.bdofs = compat.boundary_dofs(V, self.cell_mesh.facets)
         self._bc0 = compat.dirichletbc(PETSc.ScalarType(0.0), self.bdofs, V)
@@ -288,6 +365,10 @@ class ActinSolver:
             a0, a1, a2 = 1.0, -1.0, 0.0
         self.a0.value, self.a1.value, self.a2.value = a0, a1, a2
         self.c_t.value = 1.0 / dt
+        if self.ale:
+            w = (a0 * self._geometry() + a1 * self._G1 + (a2 * self._G2 if a2 else 0.0)) / dt
+            wd = self._dof_positions(w)
+            self.wx.x.array[:], self.wy.x.array[:] = wd[:, 0], wd[:, 1]
         self.k.value = 0.0
         self.b.x.array[:] = self.b1.x.array if guess is None else guess
         self._flux = None
@@ -307,6 +388,8 @@ class ActinSolver:
         self.b2.x.array[:] = self.b1.x.array
         self.b1.x.array[:] = self.b.x.array
         self._have_b2 = self.scheme == "bdf2"
+        if self.ale:
+            self._G2, self._G1 = self._G1, self._geometry().copy()
         self.dt_prev = getattr(self, "_last_dt", None)
 
     def solve_steady(self, k: float = 0.0, b_init: Any = None) -> NewtonInfo:
@@ -320,6 +403,8 @@ class ActinSolver:
             raise RuntimeError("ActinSolver.solve_steady: call set_mesh first")
         self.c_t.value = 0.0
         self.k.value = float(k)
+        if self.ale:
+            self.wx.x.array[:] = self.wy.x.array[:] = 0.0
         if b_init is not None:
             vals = b_init.x.array if hasattr(b_init, "x") else np.asarray(b_init, dtype=float)
             self.b.x.array[:] = vals

@@ -57,6 +57,7 @@ from ..scene import SCHEMA, Scene, check_fe_mesh_size, options_from_section
 from ..shapes import polygon_centroid, polygon_perimeter
 from ..stages import StageTimer
 from .actin import ActinSolver, NewtonInfo
+from .ale import MovingMesh
 from .boundary import (BoundarySample, BoundarySpeed, BoundaryValues, boundary_geometry, boundary_speed, cell_contour,
                        flux_on_boundary, project_onto, sample_boundary)
 from .flux import BoundaryFlux
@@ -96,6 +97,7 @@ class FEOptions:
     coupling: str
     outside: str
     transfer: str
+    mesh_motion: str
     transport: str
     contour: str
     reinit_area: str
@@ -205,10 +207,17 @@ class FEStepper:
         self.velocity_lag = 1
         self.follow = bool(scene["grid.follow"])
         check_fe_mesh_size(scene)
+        if o.mesh_motion == "ale" and o.curved:
+            raise SceneError("method.fe.mesh_motion = 'ale' moves straight-sided meshes only; set "
+                             "method.fe.curved = false or mesh_motion = 'remesh'")
         self.solver = None
         if p.solves_b:
             self.solver = ActinSolver(p, degree=o.degree, scheme=o.b_scheme, rtol=o.newton_rtol,
-                                      max_it=o.newton_max_it, outside=o.outside, transfer_rule=o.transfer)
+                                      max_it=o.newton_max_it, outside=o.outside, transfer_rule=o.transfer,
+                                      ale=o.mesh_motion == "ale")
+        self._moving: MovingMesh | None = None  # the mesh that follows the boundary (mesh_motion "ale")
+        #: gmsh meshes made so far (every step with "remesh")
+        self.remesh_count = 0
         self.timer = StageTimer(STAGES)
         self.control = StepControl(o.cfl, self.h)
         self.motion = LevelSetMotion(p, o.semi_implicit, o.transport)
@@ -264,6 +273,8 @@ class FEStepper:
                 psi = self.motion.reinit(psi, self.h, self.opts.reinit_area)
         if self.solver is not None:
             self.solver.advance_levels()
+            if self._moving is not None:
+                self._moving.accept(self.solver.cell_mesh.mesh.geometry.x)
         self.psi = psi
         self.t += step_dt
         self._contour_cache = None
@@ -471,8 +482,10 @@ class FEStepper:
                 s = self.solver
                 self._loaded_contour = z["mesh_contour"].copy()
                 rb = resample_polygon(z["mesh_contour"], o.mesh_size, thin=0.25 * self.h)
-                s.set_mesh(mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order],
-                                        boundary=MESH_BOUNDARY))
+                cm = mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order],
+                                  boundary=MESH_BOUNDARY)
+                s.set_mesh(cm)
+                self._new_mesh(cm)
                 x = s.V.tabulate_dof_coordinates()[:, :2]
                 dist, idx = cKDTree(z["b_dofs"]).query(x)
                 s.b1.x.array[:] = z["b"][idx]
@@ -510,12 +523,27 @@ class FEStepper:
         """Mesh ``rb`` and move b onto it (nothing without the flux term)."""
         if self.solver is None:
             return None
+        if self._moving is not None:
+            with self.timer("mesh"):
+                placed = self._moving.place(rb)
+            if placed is not None:
+                self.solver.move_mesh(placed.cell_mesh, placed.x)
+                return None
         with self.timer("mesh"):
             o = self.opts
             cm = mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order],
                               boundary=MESH_BOUNDARY)
         with self.timer("transfer"):
-            return self.solver.set_mesh(cm)
+            info = self.solver.set_mesh(cm)
+        self._new_mesh(cm)
+        return info
+
+    def _new_mesh(self, cm) -> None:
+        """Count a gmsh mesh; with mesh_motion "ale" it is the one that moves from now on."""
+        self.remesh_count += 1
+        if self.opts.mesh_motion == "ale":
+            with self.timer("mesh"):
+                self._moving = MovingMesh(cm)
 
     def _trial(self, sample, dt: float) -> Trial | None:
         """b step (if solved), its flux and V_n at the sample points; ``None`` when Newton fails."""

@@ -33,7 +33,8 @@ from . import dolfinx_compat as compat
 from .actin import ActinSolver
 from ..model import ModelParams
 from ..scene import default
-from .meshing import mesh_geo
+from .ale import MovingMesh
+from .meshing import mesh_geo, resample_polygon
 from .exact import ShrinkingDisk, radial_steady
 from ..gmsh_geo import meshes_dir
 
@@ -118,7 +119,7 @@ def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5
 def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, scheme: str = "bdf1",
                        t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None,
                        outside: str = default("method.fe.outside"), geo: str | Path | None = None,
-                       transfer: str = default("method.fe.transfer")) -> Errors:
+                       transfer: str = default("method.fe.transfer"), mesh_motion: str = "remesh") -> Errors:
     """The exact self-similar disk on its prescribed circle, remeshed every step.
 
     Starts from the exact b at ``t0`` and takes ``nsteps`` equal steps to
@@ -128,25 +129,40 @@ def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, s
     ``outside`` rule sets b at the dofs the boundary has passed). ``geo`` is
     the disk's ``.geo`` file (default :func:`disk_geo`), meshed at radius
     ``R(t)`` every step; ``transfer`` is the rule b is moved by (``method.fe.transfer``).
+    ``mesh_motion = "ale"`` instead moves the first mesh's nodes onto each circle
+    (:class:`fem_cell.fe.ale.MovingMesh`: b is never transferred; a radial scaling is
+    discrete harmonic, so the mesh scales rigidly) and solves with the node-velocity term.
     """
     d = disk or ShrinkingDisk()
     p = ModelParams(b0=d.b0, gamma=d.gamma, flux_form="half")
     start = time.perf_counter()
     dt = (t1 - t0) / nsteps
-    solver = ActinSolver(p, degree=degree, scheme=scheme, outside=outside, transfer_rule=transfer)
+    ale = mesh_motion == "ale"
+    solver = ActinSolver(p, degree=degree, scheme=scheme, outside=outside, transfer_rule=transfer, ale=ale)
     geo = geo or disk_geo()
     cm = mesh_geo(geo, h, order=order, R=d.R(t0))
     solver.set_mesh(cm)
     solver.b1.interpolate(d.b_xy(t0))
+    moving = MovingMesh(cm) if ale else None
     t = t0
     for n in range(nsteps):
         t = t0 + (n + 1) * dt
-        cm = mesh_geo(geo, h, order=order, R=d.R(t))
-        solver.set_mesh(cm)
+        placed = None
+        if moving is not None:
+            th = np.linspace(0.0, 2.0 * math.pi, 1024, endpoint=False)
+            placed = moving.place(resample_polygon(d.R(t) * np.column_stack([np.cos(th), np.sin(th)]), h))
+        if placed is not None:
+            solver.move_mesh(placed.cell_mesh, placed.x)
+        else:
+            cm = mesh_geo(geo, h, order=order, R=d.R(t))
+            solver.set_mesh(cm)
+            moving = MovingMesh(cm) if ale else None
         info = solver.step(dt)
         if not info.converged:
             raise RuntimeError(f"Newton failed at t={t}: {info}")
         solver.advance_levels()
+        if moving is not None:
+            moving.accept(solver.cell_mesh.mesh.geometry.x)
     fl = solver.flux()
     R, g = d.R(t), d.grad_b(t)
     e = l2_error(solver.b, d.b_xy(t))

@@ -13,7 +13,8 @@ of the three relative errors against the traveling domain's area, perimeter
 and speed ``k``.
 
 Families: FE P1 with first- and second-order coupling in time on a CFL
-ladder, FE P1 second order on an h ladder (and with the plain P1 transfer of b), the paper's level
+ladder, FE P1 second order on an h ladder (remeshed every step, and with a moving mesh; with the
+plain P1 transfer of b), the paper's level
 set and the contour-area reinitialisation under the FE step, FE P2 curved, and the FD
 reference at h = 1/15, 1/30, 1/45. All run in one process, one after the
 other, so their wall times compare.
@@ -221,6 +222,10 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
             rows.append((f"FE P1 {coupling} order, h = 1/30", "fe", 1 / 30, fe(coupling, 1 / 30, cfl)))
     for h in (1 / 10, 1 / 15, 1 / 20, 1 / 40):
         rows.append(("FE P1 second order, cfl 0.5", "fe", h, fe("second", h, 0.5)))
+    # the mesh's nodes moved with the boundary instead of a new mesh every step
+    for h in (1 / 10, 1 / 15, 1 / 20, 1 / 30):
+        rows.append(("FE P1 second order, cfl 0.5, moving mesh (ale)", "fe", h,
+                     fe("second", h, 0.5, mesh_motion="ale")))
     # b moved to each new mesh by plain P1 evaluation instead of the gradient-recovered one
     rows.append(("FE P1 second order, plain P1 transfer", "fe", 1 / 30,
                  fe("second", 1 / 30, 0.5, transfer="interpolate")))
