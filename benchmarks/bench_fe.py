@@ -10,6 +10,7 @@
 Run::
 
     .venv/bin/python benchmarks/bench_fe.py            # stage table only (about 1 min)
+    .venv/bin/python benchmarks/bench_fe.py --mesh-motion remesh ale   # both mesh motions, one run
     .venv/bin/python benchmarks/bench_fe.py --circle   # plus the FE circle runs (several minutes)
     .venv/bin/python benchmarks/bench_fe.py --circle --fd   # plus the FD reference (1-2 min more)
     .venv/bin/python benchmarks/bench_fe.py --no-stages --shapes   # the four seed shapes, FE and FD
@@ -26,12 +27,15 @@ import fem_cell  # noqa: F401  (runtime settings first)
 from fem_cell.scene import load_scene
 
 
-def stage_table(sizes=(0.1, 0.05, 0.025), steps=30, warm=12) -> str:
+def stage_table(sizes=(0.1, 0.05, 0.025), steps=30, warm=12, motions=None) -> str:
+    """The per-stage table; ``motions``: one row per ``method.fe.mesh_motion`` at each size (default: the
+    scene's own)."""
     from fem_cell.fe import make_stepper
 
     rows = []
-    for size in sizes:
-        sc = load_scene("demos/scenes/circle.toml", [f"method.fe.mesh_size={size}"])
+    for size, motion in [(s, m) for s in sizes for m in (motions or [None])]:
+        sets = [f"method.fe.mesh_size={size}"] + ([f'method.fe.mesh_motion="{motion}"'] if motion else [])
+        sc = load_scene("demos/scenes/circle.toml", sets)
         st = make_stepper(sc)
         dt = st.suggested_dt()
         for _ in range(warm):
@@ -45,13 +49,15 @@ def stage_table(sizes=(0.1, 0.05, 0.025), steps=30, warm=12) -> str:
         cpu, wall = (time.process_time() - c0) / steps, (time.perf_counter() - w0) / steps
         after = st.stage_times()
         per = {k: (after[k] - before[k]) / steps for k in after}
-        rows.append((size, st.solver.cell_mesh.num_cells, wall, cpu, per))
-    keys = [k for k in rows[0][4] if k != "output"]
-    out = ["| mesh size | cells | wall ms/step | CPU ms/step | " + " | ".join(keys) + " |",
-           "|---" * (4 + len(keys)) + "|"]
-    for size, cells, wall, cpu, per in rows:
-        out.append(f"| {size:g} | {cells} | {1e3 * wall:.1f} | {1e3 * cpu:.1f} | "
-                   + " | ".join(f"{1e3 * per[k]:.1f}" for k in keys) + " |")
+        label = sc["method.fe.mesh_motion"]
+        rows.append((size, label, st.solver.cell_mesh.num_cells, wall, cpu, per,
+                     f"{st.remesh_count}/{st.steps}"))
+    keys = [k for k in rows[0][5] if k != "output"]
+    out = ["| mesh size | mesh motion | cells | wall ms/step | CPU ms/step | " + " | ".join(keys)
+           + " | gmsh meshes/steps |", "|---" * (6 + len(keys)) + "|"]
+    for size, label, cells, wall, cpu, per, meshes in rows:
+        out.append(f"| {size:g} | {label} | {cells} | {1e3 * wall:.1f} | {1e3 * cpu:.1f} | "
+                   + " | ".join(f"{1e3 * per[k]:.1f}" for k in keys) + f" | {meshes} |")
     return "\n".join(out)
 
 
@@ -160,10 +166,12 @@ def main() -> None:
     ap.add_argument("--fd", action="store_true", help="with --circle: also the FD reference at h = 1/30")
     ap.add_argument("--shapes", action="store_true", help="the four seed shapes, FE and FD (about 5 min)")
     ap.add_argument("--no-stages", action="store_true", help="skip the per-stage table")
+    ap.add_argument("--mesh-motion", nargs="+", choices=("remesh", "ale"), default=None,
+                    help="stage-table rows for these method.fe.mesh_motion values (default: the scene's)")
     args = ap.parse_args()
     if not args.no_stages:
         print("Per-step cost, circle scene, h = 1/30, P1 (ms):\n")
-        print(stage_table())
+        print(stage_table(motions=args.mesh_motion))
         print()
     if args.circle:
         print("Circle scene to t = 0.5556:\n")

@@ -235,6 +235,19 @@ class ActinSolver:
                       rule=self.transfer_rule)
         return m1._replace(functions=m1.functions + m2.functions), omass, oarea
 
+    def level_positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """With ``ale``: the geometry node positions ``b1`` and ``b2`` belong to."""
+        return self._G1, self._G2
+
+    def restore_positions(self, x1: np.ndarray, x2: np.ndarray) -> None:
+        """With ``ale``: the current mesh at ``b1``'s positions ``x1`` (``b2``'s: ``x2``), as saved by a checkpoint."""
+        if not (self.ale and x1.shape == x2.shape == self._G1.shape):
+            raise ValueError(f"restore_positions: needs ale=True and {self._G1.shape} positions, got {x1.shape}")
+        self._set_geometry(x1)
+        self._G1, self._G2 = np.array(x1, dtype=float), np.array(x2, dtype=float)
+        self._area = float(fem.assemble_scalar(self._area_form))
+        self._flux = None
+
     def move_mesh(self, cell_mesh: CellMesh, x: np.ndarray) -> None:
         """Move the current mesh's nodes to ``x`` (its geometry's node order); b keeps its nodal values.
 

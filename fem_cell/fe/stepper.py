@@ -216,6 +216,7 @@ class FEStepper:
                                       max_it=o.newton_max_it, outside=o.outside, transfer_rule=o.transfer,
                                       ale=o.mesh_motion == "ale")
         self._moving: MovingMesh | None = None  # the mesh that follows the boundary (mesh_motion "ale")
+        self._moving_contour: NDArray[np.float64] | None = None  # the contour it was made from
         #: gmsh meshes made so far (every step with "remesh")
         self.remesh_count = 0
         self.timer = StageTimer(STAGES)
@@ -285,7 +286,7 @@ class FEStepper:
     def _lie_step(self, dt: float, rb: ResampledBoundary, sample: BoundarySample, poly: NDArray[np.float64]
                   ) -> tuple[float, NDArray[np.float64]]:
         """First-order coupling: b on the mesh of psi^n, then psi moved with the speed it gives."""
-        transfer = self._remesh(rb)
+        transfer = self._remesh(rb, poly)
         attempt = self.control.take(dt, lambda d: self._trial(sample, d), lambda tr: tr.speed.vmax, t=self.t)
         if attempt is None:
             self._newton_failed(dt)
@@ -335,7 +336,7 @@ class FEStepper:
         with timer("mesh"):
             rb = resample_polygon(poly, self.opts.mesh_size, thin=0.25 * self.h)
         sample = sample_boundary(rb, self.h)
-        transfer = self._remesh(rb)
+        transfer = self._remesh(rb, poly)
         newton = flux = grad_b = None
         if self.solver is not None:
             with timer("newton"):
@@ -443,6 +444,11 @@ class FEStepper:
             extra = dict(b=s.b1.x.array.copy(), b_dofs=s.V.tabulate_dof_coordinates()[:, :2], mesh_contour=contour,
                          b2=s.b2.x.array.copy(), have_b2=s._have_b2,
                          dt_prev=s.dt_prev if s.dt_prev is not None else math.nan)
+            if self._moving is not None:
+                # the moving mesh: the contour gmsh meshed (deterministic, so the same mesh again) and the
+                # node positions of the two levels
+                x1, x2 = s.level_positions()
+                extra.update(ale_contour=self._moving_contour, ale_x1=x1, ale_x2=x2)
             if self._flux_start is not None:
                 fs = self._flux_start
                 extra.update(flux_points=fs.values.points, flux_grad_b=fs.values.values,
@@ -481,11 +487,16 @@ class FEStepper:
             if self.solver is not None and "b" in z and len(z["mesh_contour"]):
                 s = self.solver
                 self._loaded_contour = z["mesh_contour"].copy()
-                rb = resample_polygon(z["mesh_contour"], o.mesh_size, thin=0.25 * self.h)
+                ale = "ale_contour" in z and o.mesh_motion == "ale"
+                contour = z["ale_contour"] if ale else z["mesh_contour"]
+                rb = resample_polygon(contour, o.mesh_size, thin=0.25 * self.h)
                 cm = mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order],
                                   boundary=MESH_BOUNDARY)
                 s.set_mesh(cm)
-                self._new_mesh(cm)
+                self._new_mesh(cm, contour.copy())
+                if ale:
+                    s.restore_positions(z["ale_x1"], z["ale_x2"])
+                    self._moving.accept(z["ale_x1"])
                 x = s.V.tabulate_dof_coordinates()[:, :2]
                 dist, idx = cKDTree(z["b_dofs"]).query(x)
                 s.b1.x.array[:] = z["b"][idx]
@@ -519,8 +530,12 @@ class FEStepper:
         self._resampled_cache = (poly, rb)
         return rb
 
-    def _remesh(self, rb: ResampledBoundary) -> TransferInfo | None:
-        """Mesh ``rb`` and move b onto it (nothing without the flux term)."""
+    def _remesh(self, rb: ResampledBoundary, contour: NDArray[np.float64]) -> TransferInfo | None:
+        """Mesh ``rb`` (the spline of ``contour``) and move b onto it (nothing without the flux term).
+
+        With ``mesh_motion = "ale"`` the current mesh is moved onto ``rb`` instead, while it stays
+        within :class:`fem_cell.fe.ale.MeshBounds`.
+        """
         if self.solver is None:
             return None
         if self._moving is not None:
@@ -535,15 +550,17 @@ class FEStepper:
                               boundary=MESH_BOUNDARY)
         with self.timer("transfer"):
             info = self.solver.set_mesh(cm)
-        self._new_mesh(cm)
+        self._new_mesh(cm, contour)
         return info
 
-    def _new_mesh(self, cm) -> None:
-        """Count a gmsh mesh; with mesh_motion "ale" it is the one that moves from now on."""
+    def _new_mesh(self, cm, contour: NDArray[np.float64]) -> None:
+        """Count a gmsh mesh; with mesh_motion "ale" it is the one that moves from now on (its contour is
+        what a checkpoint needs to build it again)."""
         self.remesh_count += 1
         if self.opts.mesh_motion == "ale":
             with self.timer("mesh"):
                 self._moving = MovingMesh(cm)
+            self._moving_contour = contour
 
     def _trial(self, sample, dt: float) -> Trial | None:
         """b step (if solved), its flux and V_n at the sample points; ``None`` when Newton fails."""
