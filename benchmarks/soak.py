@@ -39,9 +39,11 @@ import numpy as np
 import fem_cell  # noqa: F401  (runtime settings first)
 from fem_cell.scene import load_scene
 
-#: The soak scene: the paper's circle in a 3 x 3 window that follows it, a coarse grid and mesh.
+#: The soak scene: the paper's circle in a 3 x 3 window that follows it, a coarse grid and mesh, a new gmsh
+#: mesh every step (what is soaked is the mesh, space and form creation).
 SOAK_SETTINGS = ["grid.extent=[-1.5, 1.5, -1.5, 1.5]", "grid.follow=true", "grid.h=0.0666666666666666",
-                 "method.fe.mesh_size=0.1", "time.T=1e6", "output.fields=false", "output.plots=false"]
+                 "method.fe.mesh_size=0.1", 'method.fe.mesh_motion="remesh"', "time.T=1e6", "output.fields=false",
+                 "output.plots=false"]
 
 #: Largest gap of unused Fortran handles the communicator scan steps over.
 SCAN_GAP = 256

@@ -13,8 +13,8 @@ of the three relative errors against the traveling domain's area, perimeter
 and speed ``k``.
 
 Families: FE P1 with first- and second-order coupling in time on a CFL
-ladder, FE P1 second order on an h ladder (remeshed every step, and with a moving mesh; with the
-plain P1 transfer of b), the paper's level
+ladder (remeshed every step), FE P1 second order on an h ladder (remeshed every step, and with the
+moving mesh of the default; with the plain P1 transfer of b), the paper's level
 set and the contour-area reinitialisation under the FE step, FE P2 curved, and the FD
 reference at h = 1/15, 1/30, 1/45. All run in one process, one after the
 other, so their wall times compare.
@@ -207,10 +207,11 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
     FE mesh size 1.5 h (0.05 at the paper's h = 1/30); ``cfl`` is the FE
     step's advective CFL number; FD runs at its stability-bound step.
     """
-    def fe(coupling: str, h: float, cfl: float, degree: int = 1, **level_set: str) -> dict[str, Any]:
+    def fe(coupling: str, h: float, cfl: float, degree: int = 1, mesh_motion: str = "remesh",
+           **level_set: str) -> dict[str, Any]:
         return {"method.name": "fe", "grid.h": h, "method.fe.mesh_size": 1.5 * h, "method.fe.cfl": cfl,
                 "method.fe.degree": degree, "method.fe.curved": degree == 2, COUPLING_KEY: coupling,
-                **{f"method.fe.{k}": v for k, v in level_set.items()}}
+                "method.fe.mesh_motion": mesh_motion, **{f"method.fe.{k}": v for k, v in level_set.items()}}
 
     if quick:
         return [("FE P1 first order", "fe", 0.1, fe("first", 0.1, 0.5)),
@@ -222,7 +223,7 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
             rows.append((f"FE P1 {coupling} order, h = 1/30", "fe", 1 / 30, fe(coupling, 1 / 30, cfl)))
     for h in (1 / 10, 1 / 15, 1 / 20, 1 / 40):
         rows.append(("FE P1 second order, cfl 0.5", "fe", h, fe("second", h, 0.5)))
-    # the mesh's nodes moved with the boundary instead of a new mesh every step
+    # the default: the mesh's nodes moved with the boundary instead of a new mesh every step
     for h in (1 / 10, 1 / 15, 1 / 20, 1 / 30):
         rows.append(("FE P1 second order, cfl 0.5, moving mesh (ale)", "fe", h,
                      fe("second", h, 0.5, mesh_motion="ale")))
