@@ -139,11 +139,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                        "continued outward: O(d^2) at a distance d; straight-sided meshes, curved ones use 'b0') or "
                        "'b0' (the boundary value: O(d), which leaves an O(h) error in the flux that a smaller dt "
                        "does not remove)", choices=("extrapolate", "b0")),
-        "mesh_motion": Key("str", "remesh", "how the cell mesh follows the boundary: 'remesh' (gmsh meshes "
-                           "every step's boundary, b is transferred) or 'ale' (the mesh's nodes move with the "
-                           "boundary, b keeps its nodal values and its equation the node-velocity term; a new "
-                           "mesh only when triangles or boundary spacing drift too far; straight-sided meshes)",
-                           choices=("remesh", "ale")),
+        "mesh_motion": Key("str", "ale", "how the cell mesh follows the boundary: 'ale' (the mesh's nodes move "
+                           "with the boundary, b keeps its nodal values and its equation gets the node-velocity "
+                           "term; a new gmsh mesh only when triangles or boundary spacing drift too far; curved "
+                           "meshes are remeshed every step) or 'remesh' (gmsh meshes every step's boundary and b "
+                           "is transferred)", choices=("ale", "remesh")),
         "transfer": Key("str", "recovered", "how a P1 b is read at the new mesh's nodes: 'recovered' (the P1 "
                         "values corrected by nodal gradients recovered from b: the interpolation's O(h^2) bias "
                         "cancelled, the bias that otherwise adds up over the remeshes of a run) or "

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from fem_cell.errors import SceneError
 from fem_cell.fe.ale import MovingMesh, closest_arclength, p1_stiffness
 from fem_cell.fe.meshing import mesh_polygon, resample_polygon
 from fem_cell.fe.verify import moving_disk_errors, observed_rate
@@ -147,8 +146,11 @@ def test_moving_mesh_stepper_agrees_with_remeshing_within_the_fe_error():
     assert nr == steps and na <= steps // 4, (na, nr, steps)
 
 
-def test_moving_mesh_refuses_curved_meshes():
+def test_curved_meshes_are_remeshed_every_step():
+    """Curved boundary edges are arcs of the spline, which the straight-sided motion does not move: with
+    mesh_motion "ale" a curved P2 run still gets a new gmsh mesh every step."""
     from fem_cell.fe.stepper import FEStepper
 
-    with pytest.raises(SceneError, match="straight-sided"):
-        FEStepper(_scene(**{"method.fe.degree": 2, "method.fe.curved": True}))
+    st = FEStepper(_scene(**{"method.fe.degree": 2, "method.fe.curved": True}))
+    _run(st, 3)
+    assert st.mesh_motion == "remesh" and st.remesh_count == st.steps == 3

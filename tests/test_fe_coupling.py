@@ -85,7 +85,8 @@ def test_settled_state_self_convergence_in_dt():
     dts = (0.006, 0.003, 0.0015)
     means = []
     for dt in dts:
-        out, _, _ = bench._run(bench.SETTLED + [f"time.dt={dt}", "method.fe.coupling=\"second\""])
+        out, _, _ = bench._run(bench.SETTLED + [f"time.dt={dt}", "method.fe.coupling=\"second\"",
+                                                "method.fe.mesh_motion=\"remesh\""])  # as the table was measured
         means.append(bench._window_means(out / "diagnostics.csv"))
     table_dts, cols = SETTLED_DIFFS
     for k in ("area", "perimeter"):
@@ -103,7 +104,9 @@ def test_second_order_step_with_b_runs_and_resumes(tmp_path):
     from fem_cell.scene import scene_from_dict
 
     sc = scene_from_dict({"shape": {"kind": "circle", "radius": 0.5}, "grid": {"extent": [-1.0, 2.0, -1.0, 1.0],
-                          "h": 1 / 20}, "time": {"T": 0.02}, "method": {"name": "fe", "fe": {"coupling": "second"}},
+                          "h": 1 / 20}, "time": {"T": 0.02},
+                          # remeshed every step, as the balance table below was measured
+                          "method": {"name": "fe", "fe": {"coupling": "second", "mesh_motion": "remesh"}},
                           "output": {"fields": False, "plots": False}})
     st = make_stepper(sc)
     assert st.solver.scheme == "bdf2"

@@ -23,12 +23,14 @@ HS_BALANCE = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
 
 def _scene(h=1 / 30, T=0.05, terms=("protrusion", "curvature", "flux"), fe=None, extent=(-1.0, 2.0, -1.0, 1.0),
            radius=0.5):
-    """The circle; FE with the first-order coupling unless ``fe`` says otherwise: backward Euler on a fixed mesh
-    keeps the discrete mass identity that the balance checks below rely on."""
+    """The circle; FE with the first-order coupling, remeshed every step, unless ``fe`` says otherwise: backward
+    Euler on a fixed mesh keeps the discrete mass identity that the balance checks below rely on, and each
+    step's transfer is what their excess measures."""
     return scene_from_dict({
         "model": {"terms": list(terms)}, "shape": {"kind": "circle", "radius": radius},
         "grid": {"extent": list(extent), "h": h}, "time": {"T": T},
-        "method": {"name": "fe", "fe": {"coupling": "first", **(fe or {})}}, "output": {"fields": True, "plots": False}})
+        "method": {"name": "fe", "fe": {"coupling": "first", "mesh_motion": "remesh", **(fe or {})}},
+        "output": {"fields": True, "plots": False}})
 
 
 def _run(st, T):

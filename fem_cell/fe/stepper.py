@@ -207,14 +207,13 @@ class FEStepper:
         self.velocity_lag = 1
         self.follow = bool(scene["grid.follow"])
         check_fe_mesh_size(scene)
-        if o.mesh_motion == "ale" and o.curved:
-            raise SceneError("method.fe.mesh_motion = 'ale' moves straight-sided meshes only; set "
-                             "method.fe.curved = false or mesh_motion = 'remesh'")
+        #: the mesh motion in effect: curved meshes are remeshed every step (their boundary edges are arcs)
+        self.mesh_motion = "remesh" if o.curved else o.mesh_motion
         self.solver = None
         if p.solves_b:
             self.solver = ActinSolver(p, degree=o.degree, scheme=o.b_scheme, rtol=o.newton_rtol,
                                       max_it=o.newton_max_it, outside=o.outside, transfer_rule=o.transfer,
-                                      ale=o.mesh_motion == "ale")
+                                      ale=self.mesh_motion == "ale")
         self._moving: MovingMesh | None = None  # the mesh that follows the boundary (mesh_motion "ale")
         self._moving_contour: NDArray[np.float64] | None = None  # the contour it was made from
         #: gmsh meshes made so far (every step with "remesh")
@@ -487,7 +486,7 @@ class FEStepper:
             if self.solver is not None and "b" in z and len(z["mesh_contour"]):
                 s = self.solver
                 self._loaded_contour = z["mesh_contour"].copy()
-                ale = "ale_contour" in z and o.mesh_motion == "ale"
+                ale = "ale_contour" in z and self.mesh_motion == "ale"
                 contour = z["ale_contour"] if ale else z["mesh_contour"]
                 rb = resample_polygon(contour, o.mesh_size, thin=0.25 * self.h)
                 cm = mesh_polygon(rb, o.mesh_size, order=o.order, smoothing=MESH_SMOOTHING[o.order],
@@ -557,7 +556,7 @@ class FEStepper:
         """Count a gmsh mesh; with mesh_motion "ale" it is the one that moves from now on (its contour is
         what a checkpoint needs to build it again)."""
         self.remesh_count += 1
-        if self.opts.mesh_motion == "ale":
+        if self.mesh_motion == "ale":
             with self.timer("mesh"):
                 self._moving = MovingMesh(cm)
             self._moving_contour = contour

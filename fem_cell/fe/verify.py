@@ -360,11 +360,12 @@ class BalanceRun(NamedTuple):
     seconds: float
 
 
-def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None = None, skip: int = 2) -> BalanceRun:
+def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None = None, skip: int = 2,
+                      mesh_motion: str = "remesh") -> BalanceRun:
     """The circle (R = 0.5, the paper's model with b) through the FE stepper to ``T``; its balances.
 
     ``coupling`` ``None``: the scene's default (``method.fe.coupling``), as are all other options but the mesh
-    size. The first ``skip`` diagnostics rows are left out (the first has no balances; after the first step b
+    size and the mesh motion (remeshed every step by default: the transfer excess is the transfer's). The first ``skip`` diagnostics rows are left out (the first has no balances; after the first step b
     has not yet relaxed from b = b0), as the tests that use these tables do, and for the area balance the
     steps that reinitialised psi.
     """
@@ -373,7 +374,7 @@ def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None
 
     sc = scene_from_dict({
         "shape": {"kind": "circle", "radius": 0.5}, "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h},
-        "time": {"T": T}, "method": {"name": "fe", "fe": {"mesh_size": mesh_size,
+        "time": {"T": T}, "method": {"name": "fe", "fe": {"mesh_size": mesh_size, "mesh_motion": mesh_motion,
                                                            **({"coupling": coupling} if coupling else {})}},
         "output": {"fields": False, "plots": False}})
     start = time.perf_counter()
