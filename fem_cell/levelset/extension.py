@@ -2,21 +2,18 @@
 
 The FE solver knows V_n at boundary points (the vertices of the polygon it
 meshed); the level set needs it at grid nodes. Each node in the band takes
-the value at its closest point on the boundary polygon: a
-``scipy.spatial.cKDTree`` query finds the nearest boundary vertex, the node
-is projected onto the two polygon edges at that vertex, and the value is
-interpolated linearly along the nearer edge. The result is constant along
-the normals of the boundary (``grad V . n = 0``, the natural extension) and
-second order in the boundary spacing.
+the value at its closest point on the boundary polygon: the nearest boundary
+vertex is found, the node is projected onto the two polygon edges at that
+vertex, and the value is interpolated linearly along the nearer edge. The
+result is constant along the normals of the boundary (``grad V . n = 0``, the
+natural extension) and second order in the boundary spacing.
 
 The nearest vertex is found by a compiled sweep (numba) over the vertices
 sorted by x: from the query's x position outwards in both directions until
 ``dx^2`` exceeds the best squared distance so far. It is exact (the same
-vertex as a ``scipy.spatial.cKDTree`` query, up to exact ties; the values
-were bitwise equal on random polygons) and, fused with the edge projection,
-about 3x faster than the tree query plus the numpy projection: 1.9 ms
-instead of 6.3 ms for the FE stepper's 181 x 91 nodes and 80 boundary
-points.
+vertex as a ``scipy.spatial.cKDTree`` query, up to exact ties) and, fused
+with the edge projection, cheaper than the tree query plus a numpy
+projection (measured in docs/performance.md).
 
 Why not ``skfmm.extension_velocities``: it extends values given at grid
 nodes next to the interface, so the boundary values would first have to be
@@ -26,7 +23,6 @@ directly.
 """
 
 from __future__ import annotations
-
 
 import numpy as np
 from numba import njit
