@@ -25,6 +25,7 @@ of the convergence study.
 """
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -380,7 +381,7 @@ def _settled_plot(path: Path, rows: list[dict], verdict: str, T: float, t_from: 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True,
                                  gridspec_kw={"width_ratios": [1.4, 1]})
     fams = list(dict.fromkeys(r["family"] for r in rows))
-    markers = dict(zip(fams, "os^vDP*X"))
+    markers = dict(zip(fams, itertools.cycle("os^vDP*Xph<>")))
     for fam in fams:
         fr = sorted((r for r in rows if r["family"] == fam and r["status"] == "ok" and r["error"] > 0),
                     key=lambda r: r[COST])
