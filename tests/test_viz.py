@@ -54,8 +54,9 @@ def test_fe_b_series_matches_the_solver_by_coordinate(tmp_path, degree, curved):
         assert dist.max() < 1e-12 and len(np.unique(idx)) == len(dofs), "every dof at its own point"
         # DOLFINx writes ASCII with 16 significant digits
         np.testing.assert_allclose(grid.point_data["b"][idx], values, rtol=1e-14, atol=0)
-        sizes.add(len(dofs))
-    assert len(sizes) > 1, f"the mesh should change between outputs (dofs {sizes})"
+        sizes.add((len(dofs), float(np.abs(dofs).sum())))
+    # a new mesh, or the same one moved with the boundary: each output has its own dof positions
+    assert len(sizes) == len(written), f"the mesh should change between outputs (dofs, sum |x|: {sizes})"
 
 
 def _gif_frames(path) -> int:
