@@ -48,13 +48,13 @@ def test_same_cells_and_values_as_dolfinx(meshes, degree):
     heights = twice_area[:, None] / np.linalg.norm(np.roll(tri, -1, axis=1) - np.roll(tri, -2, axis=1), axis=2)
     outside = np.maximum(-lam_ref * heights, 0.0).max(axis=1)  # the distance outside DOLFINx's cell
     assert np.all(outside < 1e-6), outside.max()
-    # the same polynomial evaluated two ways (P2 basis values <= 1 in size, 6 terms, |u| <= 1.3; DOLFINx's pull-back
-    # through the inverse Jacobian of cells with angles > 20 degrees): round-off, bounded by 1e-13 ~ 500 eps
+    # the same polynomial evaluated two ways (basis values at most 1 in size, at most 6 terms, |u| <= 1.3, and the
+    # pull-back through each cell's inverse affine map): round-off, a few eps each; 1e-13 is 450 eps
     values = loc.evaluate(u.x.array, ref_cells[inside], lam_ref)
     assert np.abs(values - ref).max() < 1e-13, np.abs(values - ref).max()
     # our own cell: where it is DOLFINx's, the same value to round-off; elsewhere the point lies on the edge the
     # two cells share up to the distance d outside DOLFINx's cell, where the two polynomials agree and differ by
-    # at most d times the jump of the interpolant's gradient, < 2 x 5 (|grad u| <= 4.5 on this disk; with the
+    # at most d times the jump of the interpolant's gradient, < 2 x 5 (|grad u| <= 4.6 on this disk; with the
     # interpolation error of the gradient at h = 0.05, < 5)
     ours = loc.evaluate(u.x.array, cells[inside], lam[inside])
     same = cells[inside] == ref_cells[inside]
