@@ -306,10 +306,25 @@ def _contour_measures(stepper):
     return polygon_area(poly), polygon_perimeter(poly), polygon_centroid(poly)[0]
 
 
-#: The levels of ``python tests/test_fe_stepper.py seed-shapes``: |FE - FD| of the zero-contour area, perimeter and
-#: xc of each seed shape at t = 0.5556, both at grid h (FE mesh 1.5 h).
+#: ``python tests/test_fe_stepper.py seed-shapes`` (docs/fe_solver.md): |FE - FD| of the zero-contour area,
+#: perimeter and xc of each seed shape at t = 0.5556, both at grid h (FE mesh 1.5 h), h in SEED_HS. Order 1.9 in
+#: area and perimeter, 1.0-1.3 in xc (FD is first order).
 SEED_HS = (1 / 10, 1 / 15, 1 / 20, 1 / 30)
-SEED_SHAPES = ("circle", "ellipse", "peanut", "petal")
+SEED_TABLE = {
+    "circle": {"area": (2.562e-02, 1.114e-02, 6.610e-03, 3.123e-03),
+               "perimeter": (6.474e-02, 2.809e-02, 1.657e-02, 7.836e-03),
+               "xc": (2.344e-02, 1.614e-02, 1.203e-02, 7.159e-03)},
+    "ellipse": {"area": (2.510e-02, 1.177e-02, 6.997e-03, 3.249e-03),
+                "perimeter": (6.201e-02, 2.988e-02, 1.764e-02, 8.199e-03),
+                "xc": (2.494e-02, 1.864e-02, 1.414e-02, 8.252e-03)},
+    "peanut": {"area": (2.893e-02, 1.326e-02, 8.114e-03, 3.756e-03),
+               "perimeter": (7.352e-02, 3.367e-02, 2.026e-02, 9.439e-03),
+               "xc": (3.441e-02, 2.004e-02, 1.522e-02, 9.426e-03)},
+    "petal": {"area": (2.682e-02, 1.161e-02, 6.912e-03, 3.314e-03),
+              "perimeter": (6.679e-02, 2.871e-02, 1.746e-02, 8.267e-03),
+              "xc": (3.199e-02, 2.025e-02, 1.484e-02, 7.783e-03)},
+}
+SEED_SHAPES = tuple(SEED_TABLE)
 
 
 def seed_shape_differences(shape: str, h: float) -> dict[str, float]:
@@ -332,17 +347,18 @@ def seed_shape_differences(shape: str, h: float) -> dict[str, float]:
 @pytest.mark.slow
 @pytest.mark.parametrize("shape", SEED_SHAPES)
 def test_seed_shapes_fe_agrees_with_fd(shape):
-    """The four seed shapes at default settings to t = 0.5556, FE against the FD reference, both measured by
-    their zero-contour polygons. Tolerances from the circle's convergence table (docs/fe_solver.md): FD at
-    h = 1/30 is off the fine FE reference by 3.6e-3 (area), 9.5e-3 (perimeter), 4.9e-3 (xc), and the FE run
-    by less; twice their sum is allowed."""
+    """The four seed shapes at default settings (h = 1/30, mesh 0.05) to t = 0.5556, FE against the FD reference,
+    both measured by their zero-contour polygons: each difference (the two methods' errors, FD's first order)
+    below the fitted model of its measured table over h (:data:`SEED_TABLE`)."""
     from fem_cell.scene import load_scene
 
     from conftest import SCENES
 
     sc = load_scene(SCENES / f"{shape}.toml")
-    diff = seed_shape_differences(shape, sc.h)
-    assert diff["area"] < 0.015 and diff["perimeter"] < 0.03 and diff["xc"] < 0.03, diff
+    assert sc.h == pytest.approx(1 / 30) and sc["method.fe.mesh_size"] == pytest.approx(0.05)  # the table's level
+    for key, value in seed_shape_differences(shape, sc.h).items():
+        bound = table_bound(SEED_HS, SEED_TABLE[shape][key], 1 / 30)
+        assert value < bound, f"{shape}, {key}: |FE - FD| {value:.3e} >= {bound:.3e}"
 
 
 def _options_table() -> None:
@@ -358,7 +374,7 @@ def _options_table() -> None:
 
 
 def _seed_table() -> None:
-    """Print the table of |FE - FD| of the seed shapes over SEED_HS."""
+    """Print :data:`SEED_TABLE`."""
     print("| shape | quantity | " + " | ".join(f"h = 1/{round(1 / h)}" for h in SEED_HS) + " | rate |")
     print("|---|---|" + "---|" * (len(SEED_HS) + 1))
     for shape in SEED_SHAPES:
