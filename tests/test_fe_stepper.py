@@ -251,22 +251,23 @@ OPTIONS = {"P2 curved": {"degree": 2, "curved": True}, "bdf2": {"time_scheme": "
            "explicit curvature": {"curvature": "explicit"}, "second coupling": {"coupling": "second"}}
 #: ``python tests/test_fe_stepper.py options`` (docs/fe_solver.md): each option against the first-order default
 #: of :func:`_scene` (mesh 1.5 h) at T = 0.03, h = 1/15, 1/20, 1/30, 1/45: |area / area_ref - 1|, |xc - xc_ref|,
-#: |flux_integral / flux_ref - 1|. Mostly shrinking with h, not monotone (the flux in its transient); the explicit
-#: curvature's area difference grows as h falls (its dt ~ h^2 makes ~h^-2 steps).
+#: |flux_integral / flux_ref - 1| (remeshed every step, the recovered transfer). Mostly shrinking with h, not
+#: monotone (the flux in its transient); the explicit curvature's area difference grows at h = 1/45 (its dt ~ h^2
+#: makes ~h^-2 steps, and the area moves with the number of steps at a fixed h).
 OPTIONS_HS = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
 OPTIONS_TABLE = {
-    "P2 curved": {"area": (2.054e-04, 1.372e-04, 8.472e-05, 5.073e-05),
-                  "xc": (2.010e-06, 1.792e-06, 8.369e-07, 6.545e-07),
-                  "flux": (1.332e-02, 2.236e-02, 1.242e-02, 2.984e-03)},
-    "bdf2": {"area": (6.126e-04, 5.464e-04, 4.720e-04, 3.916e-04),
-             "xc": (4.498e-05, 4.187e-05, 3.622e-05, 3.082e-05),
-             "flux": (3.353e-03, 1.312e-03, 1.233e-04, 1.871e-04)},
-    "explicit curvature": {"area": (1.034e-04, 1.905e-04, 4.568e-04, 8.410e-04),
-                           "xc": (4.200e-04, 3.527e-04, 2.358e-04, 1.497e-04),
-                           "flux": (1.742e-02, 2.794e-02, 2.449e-02, 2.100e-02)},
-    "second coupling": {"area": (2.987e-03, 2.117e-03, 1.505e-03, 1.449e-03),
-                        "xc": (4.725e-04, 3.905e-04, 2.258e-04, 1.535e-04),
-                        "flux": (8.229e-03, 2.749e-02, 1.815e-02, 4.978e-03)},
+    "P2 curved": {"area": (1.165e-04, 6.813e-05, 3.205e-05, 1.483e-05),
+                  "xc": (4.491e-07, 1.035e-06, 9.317e-07, 7.061e-07),
+                  "flux": (7.811e-03, 8.523e-03, 3.822e-03, 1.009e-03)},
+    "bdf2": {"area": (6.378e-04, 5.650e-04, 4.792e-04, 3.969e-04),
+             "xc": (4.795e-05, 4.283e-05, 3.661e-05, 3.097e-05),
+             "flux": (4.693e-03, 1.464e-03, 5.600e-04, 3.057e-04)},
+    "explicit curvature": {"area": (1.832e-04, 1.395e-04, 1.618e-04, 4.830e-04),
+                           "xc": (4.341e-04, 3.667e-04, 2.471e-04, 1.641e-04),
+                           "flux": (9.855e-03, 2.985e-02, 2.069e-02, 5.511e-03)},
+    "second coupling": {"area": (2.985e-03, 2.108e-03, 1.502e-03, 1.448e-03),
+                        "xc": (4.752e-04, 3.909e-04, 2.261e-04, 1.536e-04),
+                        "flux": (6.942e-03, 2.999e-02, 2.050e-02, 4.926e-03)},
 }
 
 
@@ -307,8 +308,8 @@ def _contour_measures(stepper):
 
 
 #: ``python tests/test_fe_stepper.py seed-shapes`` (docs/fe_solver.md): |FE - FD| of the zero-contour area,
-#: perimeter and xc of each seed shape at t = 0.5556, both at grid h (FE mesh 1.5 h), h in SEED_HS. Order 1.9 in
-#: area and perimeter, 1.0-1.3 in xc (FD is first order).
+#: perimeter and xc of each seed shape at t = 0.5556, both at grid h (FE mesh 1.5 h, SEED_FE), h in SEED_HS.
+#: Order 1.9 in area and perimeter, 1.0-1.3 in xc (FD is first order).
 SEED_HS = (1 / 10, 1 / 15, 1 / 20, 1 / 30)
 SEED_TABLE = {
     "circle": {"area": (2.562e-02, 1.114e-02, 6.610e-03, 3.123e-03),
@@ -327,15 +328,19 @@ SEED_TABLE = {
 SEED_SHAPES = tuple(SEED_TABLE)
 
 
+#: The FE options :data:`SEED_TABLE` was measured with: remeshed every step, b moved by plain P1 evaluation.
+SEED_FE = ["method.fe.mesh_motion=remesh", "method.fe.transfer=interpolate"]
+
+
 def seed_shape_differences(shape: str, h: float) -> dict[str, float]:
-    """The seed shape's scene to its T with grid h (FE mesh 1.5 h), FE and FD: |FE - FD| of the zero-contour
-    polygons' area, perimeter and xc."""
+    """The seed shape's scene to its T with grid h (FE mesh 1.5 h, :data:`SEED_FE`), FE and FD: |FE - FD| of the
+    zero-contour polygons' area, perimeter and xc."""
     from fem_cell.fd import make_stepper as make_fd
     from fem_cell.scene import load_scene
 
     from conftest import SCENES
 
-    sc = load_scene(SCENES / f"{shape}.toml", [f"grid.h={h!r}", f"method.fe.mesh_size={1.5 * h!r}"])
+    sc = load_scene(SCENES / f"{shape}.toml", [f"grid.h={h!r}", f"method.fe.mesh_size={1.5 * h!r}", *SEED_FE])
     fe = _run(make_stepper(sc), sc.T)
     fd = make_fd(load_scene(SCENES / f"{shape}.toml", [f"grid.h={h!r}", "method.name=fd"]))
     dt = fd.suggested_dt()
@@ -347,9 +352,10 @@ def seed_shape_differences(shape: str, h: float) -> dict[str, float]:
 @pytest.mark.slow
 @pytest.mark.parametrize("shape", SEED_SHAPES)
 def test_seed_shapes_fe_agrees_with_fd(shape):
-    """The four seed shapes at default settings (h = 1/30, mesh 0.05) to t = 0.5556, FE against the FD reference,
-    both measured by their zero-contour polygons: each difference (the two methods' errors, FD's first order)
-    below the fitted model of its measured table over h (:data:`SEED_TABLE`)."""
+    """The four seed shapes at their scenes' settings (h = 1/30, mesh 0.05; FE as :data:`SEED_FE`, what the table
+    was measured with) to t = 0.5556, FE against the FD reference, both measured by their zero-contour polygons:
+    each difference (the two methods' errors, FD's first order) below the fitted model of its measured table
+    over h (:data:`SEED_TABLE`)."""
     from fem_cell.scene import load_scene
 
     from conftest import SCENES

@@ -122,16 +122,17 @@ def test_settled_state_is_exact_on_linear_data(tmp_path):
 
 #: ``python tests/test_studies.py`` (docs/validation.md): the quick work-precision chart's runs (T = 0.6, settled
 #: over t >= 0.4, the 3 x 3 following window) at h = 1/10 (the chart's level), 1/20, 1/30, FE mesh 1.5 h: each
-#: family's largest relative error against the traveling domain. Not converging to 0: at T = 0.6 the cell has
-#: not settled, and that part of the error does not shrink with h.
+#: family's largest relative error against the traveling domain (FE: the chart's remeshing with the recovered
+#: transfer). Not converging to 0: at T = 0.6 the cell has not settled, and that part of the error does not shrink
+#: with h. ``python tests/test_studies.py FAMILY ...`` re-measures some families only.
 WORK_PRECISION_HS = (1 / 10, 1 / 20, 1 / 30)
-WORK_PRECISION = {"FE P1 first order": (4.6058e-02, 1.8066e-02, 1.1177e-02),
-                  "FE P1 second order": (9.4535e-03, 5.7829e-03, 6.1293e-03),
+WORK_PRECISION = {"FE P1 first order": (4.5099e-02, 1.7568e-02, 1.0777e-02),
+                  "FE P1 second order": (8.7219e-03, 5.2143e-03, 5.7079e-03),
                   "FD": (4.3418e-02, 1.6031e-02, 1.1155e-02)}
 
 
-def work_precision_errors(tmp_path, hs=WORK_PRECISION_HS) -> dict[str, list[float]]:
-    """The quick chart's families at each h of ``hs`` (the chart itself at h = 1/10): errors by family."""
+def work_precision_errors(tmp_path, hs=WORK_PRECISION_HS, families=tuple(WORK_PRECISION)) -> dict[str, list[float]]:
+    """The quick chart's ``families`` at each h of ``hs`` (the chart itself at h = 1/10): errors by family."""
     import importlib
 
     from fem_cell.studies.common import run_case, window_extent
@@ -143,6 +144,8 @@ def work_precision_errors(tmp_path, hs=WORK_PRECISION_HS) -> dict[str, list[floa
     ref = wp._traveling_reference(base, tmp_path, True)
     errs: dict[str, list[float]] = {}
     for family, method, _, settings in wp.settled_families(quick=True):
+        if family not in families:
+            continue
         for h in hs:
             over = {**settings, "grid.h": h, **({"method.fe.mesh_size": 1.5 * h} if method == "fe" else {})}
             label = f"{family}_{round(1 / h)}".replace(" ", "_")
@@ -186,8 +189,10 @@ if __name__ == "__main__":
     import tempfile
     from pathlib import Path
 
+    import sys
+
     with tempfile.TemporaryDirectory() as d:
-        table = work_precision_errors(Path(d))
+        table = work_precision_errors(Path(d), families=sys.argv[1:] or tuple(WORK_PRECISION))
     print("| family | " + " | ".join(f"h = 1/{round(1 / h)}" for h in WORK_PRECISION_HS) + " |")
     print("|---|" + "---|" * len(WORK_PRECISION_HS))
     for family, col in table.items():
