@@ -27,7 +27,8 @@ def test_p1_stiffness_is_the_laplacian(moving):
     K = p1_stiffness(moving.x0, moving.tri)
     f = moving.x0[:, 0]
     p = moving.x0[moving.tri]
-    area = 0.5 * np.abs(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])).sum()
+    a, b = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()
     assert abs(K - K.T).max() < 1e-12
     assert np.abs(K @ np.ones(len(f))).max() < 1e-12
     assert f @ K @ f == pytest.approx(area, rel=1e-12)
