@@ -3,8 +3,9 @@ r"""The FE moving-boundary solver as a :class:`fem_cell.timeloop.Stepper`: :clas
 One step from ``psi^n`` (background grid) and ``b^n`` (on the previous mesh), one module per stage::
 
     contour     zero contour of psi^n (one component, no hole, off the edge)   fe.boundary.cell_contour
-    mesh        resampled at mesh_size on a periodic spline -> gmsh -> DOLFINx  fe.meshing
-    transfer    b^n (and b^{n-1} for BDF2) onto the new mesh, extended outside  fe.transfer
+    mesh        resampled at mesh_size on a periodic spline; the previous mesh's  fe.ale, fe.meshing
+                nodes moved onto it (mesh_motion "ale"), or gmsh -> DOLFINx
+    transfer    after a new gmsh mesh only: b^n (and b^{n-1} for BDF2) onto it   fe.transfer
     newton      b^{n+1}: backward Euler (or BDF2), b = b0 on dOmega^n           fe.actin
     flux        |grad b| at the boundary dofs (residual-based, lumped)          fe.flux
     boundary    points ~h apart on the boundary spline; |grad b| interpolated   fe.boundary
@@ -174,7 +175,7 @@ class StepRecord:
 
 
 class FEStepper:
-    """Remesh-every-step finite elements for b, ENO level set for the boundary.
+    """Finite elements for b on a mesh that follows the boundary (moved, or remeshed), a level set for the boundary.
 
     Parameters
     ----------
