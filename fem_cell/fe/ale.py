@@ -134,15 +134,18 @@ class MovingMesh:
         self._lu = splu(K[self.inner][:, self.inner].tocsc())
         self.area0, self.quality0 = _areas_quality(self.x0, self.tri)
         self.spacing0 = cell_mesh.resampled.length / len(self.bnodes)
-        self.accepted = self.x0.copy()  # the node positions of the last accepted step
 
-    def place(self, rb: ResampledBoundary) -> Placed | None:
-        """The mesh moved from the accepted positions onto the boundary ``rb``; ``None`` out of bounds."""
+    def place(self, rb: ResampledBoundary, start: NDArray[np.float64] | None = None) -> Placed | None:
+        """The mesh moved onto the boundary ``rb``; ``None`` out of bounds.
+
+        ``start``: the node positions it moves from (those of the last accepted step, i.e. the solver's
+        ``level_positions()[0]``); default the generated mesh's.
+        """
         M, L = len(self.bnodes), rb.length
         bo = self.bounds
         if not (1.0 / bo.spacing <= (L / M) / self.spacing0 <= bo.spacing):
             return None
-        sigma = closest_arclength(rb, self.accepted[self.bnodes])
+        sigma = closest_arclength(rb, (self.x0 if start is None else start)[self.bnodes])
         step = L / M
         phase = 2.0 * math.pi * (sigma - np.arange(M) * step) / L
         s0 = L / (2.0 * math.pi) * math.atan2(np.sin(phase).mean(), np.cos(phase).mean())
@@ -163,7 +166,3 @@ class MovingMesh:
         moved = ResampledBoundary(xb, rb.spline(s_mid), L, rb.spline, arclength)
         cm = self.cell_mesh
         return Placed(x, CellMesh(cm.mesh, cm.facets, xb, 0.5 * (xb + np.roll(xb, -1, axis=0)), 1, cm.size, moved))
-
-    def accept(self, x: NDArray[np.float64]) -> None:
-        """The positions of the accepted step (the start of the next :meth:`place`)."""
-        self.accepted = np.array(x[:, :2], dtype=float)

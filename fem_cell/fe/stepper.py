@@ -274,8 +274,6 @@ class FEStepper:
                 psi = self.motion.reinit(psi, self.h, self.opts.reinit_area)
         if self.solver is not None:
             self.solver.advance_levels()
-            if self._moving is not None:
-                self._moving.accept(self.solver.cell_mesh.mesh.geometry.x)
         self.psi = psi
         self.t += step_dt
         self._contour_cache = None
@@ -496,7 +494,6 @@ class FEStepper:
                 self._new_mesh(cm, contour.copy())
                 if ale:
                     s.restore_positions(z["ale_x1"], z["ale_x2"])
-                    self._moving.accept(z["ale_x1"])
                 x = s.V.tabulate_dof_coordinates()[:, :2]
                 dist, idx = cKDTree(z["b_dofs"]).query(x)
                 s.b1.x.array[:] = z["b"][idx]
@@ -540,7 +537,7 @@ class FEStepper:
             return None
         if self._moving is not None:
             with self.timer("mesh"):
-                placed = self._moving.place(rb)
+                placed = self._moving.place(rb, self.solver.level_positions()[0])
             if placed is not None:
                 self.solver.move_mesh(placed.cell_mesh, placed.x)
                 return None

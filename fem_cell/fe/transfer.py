@@ -129,12 +129,14 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
         cells, lam = loc.locate(pts)
         inside = cells >= 0
 
-        if rule == "recovered" and loc.degree == 1:
-            def values(u, c, lm):
-                return loc.evaluate_recovered(u.x.array, loc.nodal_gradients(u.x.array), c, lm)
-        else:
-            def values(u, c, lm):
-                return loc.evaluate(u.x.array, c, lm)
+        recovered = rule == "recovered" and loc.degree == 1
+
+        def evaluator(u):
+            """``(cells, lam) -> values`` of u; the recovered gradients computed once per level."""
+            if recovered:
+                G = loc.nodal_gradients(u.x.array)
+                return lambda c, lm: loc.evaluate_recovered(u.x.array, G, c, lm)
+            return lambda c, lm: loc.evaluate(u.x.array, c, lm)
     else:
         # curved cells: DOLFINx's interpolation between the meshes (0.9+), b0 outside the old one (a curved
         # cell's polynomial cannot be continued through its affine map)
@@ -145,10 +147,11 @@ def transfer(levels: Sequence[Any], old_mesh: Any, new_space: Any, b0: float,
         beyond = loc.nearest_boundary_cell(pts[~inside])
     out = []
     for u in levels:
+        values = evaluator(u)
         vals = np.full(len(pts), b0)
-        vals[inside] = values(u, cells[inside], lam[inside])
+        vals[inside] = values(cells[inside], lam[inside])
         if beyond is not None:
-            vals[~inside] = values(u, *beyond)
+            vals[~inside] = values(*beyond)
         f = fem.Function(new_space)
         f.x.array[:] = vals
         out.append(f)

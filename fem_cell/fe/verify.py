@@ -144,13 +144,14 @@ def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, s
     solver.set_mesh(cm)
     solver.b1.interpolate(d.b_xy(t0))
     moving = MovingMesh(cm) if ale else None
+    th = np.linspace(0.0, 2.0 * math.pi, 1024, endpoint=False)
+    unit_circle = np.column_stack([np.cos(th), np.sin(th)])
     t = t0
     for n in range(nsteps):
         t = t0 + (n + 1) * dt
         placed = None
         if moving is not None:
-            th = np.linspace(0.0, 2.0 * math.pi, 1024, endpoint=False)
-            placed = moving.place(resample_polygon(d.R(t) * np.column_stack([np.cos(th), np.sin(th)]), h))
+            placed = moving.place(resample_polygon(d.R(t) * unit_circle, h), solver.level_positions()[0])
         if placed is not None:
             solver.move_mesh(placed.cell_mesh, placed.x)
         else:
@@ -161,8 +162,6 @@ def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, s
         if not info.converged:
             raise RuntimeError(f"Newton failed at t={t}: {info}")
         solver.advance_levels()
-        if moving is not None:
-            moving.accept(solver.cell_mesh.mesh.geometry.x)
     fl = solver.flux()
     R, g = d.R(t), d.grad_b(t)
     e = l2_error(solver.b, d.b_xy(t))
@@ -365,9 +364,10 @@ def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None
     """The circle (R = 0.5, the paper's model with b) through the FE stepper to ``T``; its balances.
 
     ``coupling`` ``None``: the scene's default (``method.fe.coupling``), as are all other options but the mesh
-    size and the mesh motion (remeshed every step by default: the transfer excess is the transfer's). The first ``skip`` diagnostics rows are left out (the first has no balances; after the first step b
-    has not yet relaxed from b = b0), as the tests that use these tables do, and for the area balance the
-    steps that reinitialised psi.
+    size and the mesh motion (remeshed every step by default: the transfer excess is the transfer's). The
+    first ``skip`` diagnostics rows are left out (the first has no balances; after the first step b has not
+    yet relaxed from b = b0), as the tests that use these tables do, and for the area balance the steps that
+    reinitialised psi.
     """
     from ..scene import scene_from_dict
     from .stepper import FEStepper
