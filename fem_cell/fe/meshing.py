@@ -6,8 +6,8 @@ lines, some very close together, and gmsh would keep each and grade the
 interior from the tiniest edge, so the polygon is first resampled:
 
 1. :func:`resample_polygon` fits a periodic cubic spline
-   (:class:`scipy.interpolate.CubicSpline`, ``bc_type="periodic"``, chord
-   length parameter) through the vertices and places ``ceil(P / size)``
+   (:class:`~fem_cell.fe.spline.PeriodicSpline`, chord length parameter)
+   through the vertices and places ``ceil(P / size)``
    points at uniform arc length along it;
 2. :func:`mesh_polygon` meshes that polygon with gmsh's geo kernel (2-5x
    faster than OCC here), one boundary segment per polygon edge
@@ -37,7 +37,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
 
 from . import dolfinx_compat as compat
 from ..errors import GeoFileError
@@ -45,6 +44,7 @@ from ..gmsh_geo import _gmsh_options  # noqa: F401  (benchmarks clear it)
 from ..gmsh_geo import geo_parameters, gmsh_initialize, open_geo
 from ..gmsh_geo import gmsh_set as _gmsh_set
 from ..shapes import polygon_area, self_intersections
+from .spline import PeriodicSpline
 
 __all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "boundary_moments", "mesh_polygon", "mesh_geo",
            "gmsh_initialize", "gmsh_triangulate", "BOUNDARY_FORMS"]
@@ -66,8 +66,8 @@ class ResampledBoundary(NamedTuple):
         and ``i + 1``.
     length : float
         Arc length of the spline.
-    spline : scipy.interpolate.CubicSpline
-        The periodic spline ``s -> (x, y)``, ``s`` in ``[0, length]`` (arc length).
+    spline : PeriodicSpline
+        The periodic cubic spline ``s -> (x, y)``, ``s`` in ``[0, length]`` (arc length).
     arclength : (2M,) ndarray or None
         Arc-length positions of the points and midpoints, interleaved
         (``points[i]`` at ``arclength[2 i]``); ``None``: uniform, ``i length / (2 M)``
@@ -77,7 +77,7 @@ class ResampledBoundary(NamedTuple):
     points: NDArray[np.float64]
     midpoints: NDArray[np.float64]
     length: float
-    spline: CubicSpline
+    spline: PeriodicSpline
     arclength: NDArray[np.float64] | None = None
 
 
@@ -176,7 +176,7 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12, thin
         raise ValueError("polygon needs at least 3 distinct vertices")
     u = np.concatenate([[0.0], np.cumsum(chord)])
     closed = np.vstack([pts, pts[:1]])
-    sp_u = CubicSpline(u, closed, bc_type="periodic")
+    sp_u = PeriodicSpline.interpolate(u, closed)
     # Arc length s(u) of the spline: trapezoid rule on 8 sub-intervals per chord
     # (only where the points sit along the curve depends on it, not the curve).
     nfine = 8 * len(pts)
@@ -191,7 +191,7 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12, thin
     samples = sp_u(u_targets)
     # Re-parametrise by arc length: a periodic spline through the samples.
     s_closed = np.concatenate([s_targets, [length]])
-    spline = CubicSpline(s_closed, np.vstack([samples, samples[:1]]), bc_type="periodic")
+    spline = PeriodicSpline.interpolate(s_closed, np.vstack([samples, samples[:1]]))
     return ResampledBoundary(samples[0::2].copy(), samples[1::2].copy(), length, spline)
 
 
@@ -374,20 +374,20 @@ def mesh_polygon(
     return CellMesh(msh, facets, pts, mid, order, float(size), rb)
 
 
-def _curve_spline(nodes: NDArray[np.float64]) -> tuple[CubicSpline, NDArray[np.float64]]:
+def _curve_spline(nodes: NDArray[np.float64]) -> tuple[PeriodicSpline, NDArray[np.float64]]:
     """Periodic cubic spline by arc length through points on a closed curve, and the points' arc positions.
 
     Returns ``(spline, s)`` with ``s`` of length ``len(nodes) + 1`` (``s[-1]`` the length).
     """
     closed = np.vstack([nodes, nodes[:1]])
     u = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
-    sp_u = CubicSpline(u, closed, bc_type="periodic")
+    sp_u = PeriodicSpline.interpolate(u, closed)
     # arc length s(u): trapezoid rule on 8 sub-intervals per chord, as in resample_polygon
     uf = np.linspace(0.0, u[-1], 8 * len(nodes) + 1)
     speed = np.linalg.norm(sp_u(uf, 1), axis=1)
     sf = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uf))])
     s = np.interp(u, uf, sf)
-    return CubicSpline(s, closed, bc_type="periodic"), s
+    return PeriodicSpline.interpolate(s, closed), s
 
 
 def _boundary_cycle(edges: NDArray[np.int64], path: Path) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
