@@ -20,7 +20,10 @@ with ``b = b0`` on the boundary and ``f = params.diffusion_factor``.
 
 Newton: Jacobian by ``ufl.derivative``, PETSc's own sparse LU (nested dissection), the update with homogeneous
 Dirichlet rows, converged when ``max|db| <= rtol max|b|`` (or the residual
-is below ``atol``); the divergence is reported, not hidden.
+is below ``atol``); the divergence is reported, not hidden. The Jacobian is refactorised only while the
+relative increment exceeds :data:`CHORD_INCREMENT` or shrank less than tenfold; after that the last
+factorisation is reused (a chord step, which contracts by the size of the previous increment). The BDF2
+step starts from the levels extrapolated to the new time.
 """
 
 from __future__ import annotations
@@ -46,6 +49,9 @@ __all__ = ["NewtonInfo", "TransferInfo", "ActinSolver", "solve_steady", "TIME_SC
 log = logging.getLogger(__name__)
 
 TIME_SCHEMES = SCHEMA["method.fe"]["time_scheme"].choices
+
+#: Relative Newton increment below which the last Jacobian factorisation is reused.
+CHORD_INCREMENT = 1e-4
 
 
 class NewtonInfo(NamedTuple):
@@ -335,7 +341,7 @@ class ActinSolver:
     def _newton(self) -> NewtonInfo:
         b, A, Fv, du = self.b, self._A, self._F, self._du
         b.x.array[self.bdofs] = self.params.b0
-        res, inc = math.inf, math.inf
+        res, inc, inc_prev = math.inf, math.inf, math.inf
         for it in range(1, self.max_it + 1):
             compat.assemble_vector(Fv, self.F_form)
             compat.set_bc(Fv, [self._bc0])
@@ -344,7 +350,11 @@ class ActinSolver:
                 return NewtonInfo(False, it, inc, res, "non-finite")
             if res <= self.atol:
                 return NewtonInfo(True, it - 1, inc, res, "converged")
-            compat.assemble_matrix(A, self.J_form, [self._bc0])
+            # The Jacobian is rebuilt (and refactorised) while the increments are large or shrink slowly; once
+            # they are small the last factorisation serves: the Jacobian has changed by O(increment) since,
+            # so the chord step contracts by that factor, as fast as Newton at this accuracy.
+            if it == 1 or inc > CHORD_INCREMENT or inc > 0.1 * inc_prev:
+                compat.assemble_matrix(A, self.J_form, [self._bc0])
             Fv.scale(-1.0)
             self._ksp.solve(Fv, du)
             if self._ksp.getConvergedReason() < 0:
@@ -352,7 +362,7 @@ class ActinSolver:
             dua = du.array_r
             b.x.array[: len(dua)] += dua
             bmax = np.abs(b.x.array).max()
-            inc = float(np.abs(dua).max() / max(bmax, 1e-300))
+            inc_prev, inc = inc, float(np.abs(dua).max() / max(bmax, 1e-300))
             if not math.isfinite(inc):
                 return NewtonInfo(False, it, inc, res, "non-finite")
             if inc <= self.rtol:
@@ -383,7 +393,15 @@ class ActinSolver:
             wd = self._dof_positions(w)
             self.wx.x.array[:], self.wy.x.array[:] = wd[:, 0], wd[:, 1]
         self.k.value = 0.0
-        self.b.x.array[:] = self.b1.x.array if guess is None else guess
+        if guess is not None:
+            self.b.x.array[:] = guess
+        elif self.scheme == "bdf2" and self._have_b2 and self.dt_prev:
+            # the levels extrapolated to t + dt: an O(dt^2) start where b^n alone is O(dt), which saves
+            # Newton an iteration (b >= 0: the diffusion b grad b degenerates at b = 0)
+            w = dt / self.dt_prev
+            np.maximum((1.0 + w) * self.b1.x.array - w * self.b2.x.array, 0.0, out=self.b.x.array)
+        else:
+            self.b.x.array[:] = self.b1.x.array
         self._flux = None
         info = self._newton()
         if info.converged:

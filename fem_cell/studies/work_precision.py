@@ -225,9 +225,15 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
     for h in (1 / 10, 1 / 15, 1 / 20, 1 / 40):
         rows.append(("FE P1 second order, cfl 0.5", "fe", h, fe("second", h, 0.5)))
     # the default: the mesh's nodes moved with the boundary instead of a new mesh every step
-    for h in (1 / 10, 1 / 15, 1 / 20, 1 / 30):
+    for h in (1 / 10, 1 / 15, 1 / 20, 1 / 30, 1 / 40):
         rows.append(("FE P1 second order, cfl 0.5, moving mesh (ale)", "fe", h,
                      fe("second", h, 0.5, mesh_motion="ale")))
+    # the default at larger steps: what the time error costs in accuracy against what the steps save
+    for h in (1 / 20, 1 / 30, 1 / 40, 1 / 60):
+        rows.append(("FE P1 second order, cfl 0.75, moving mesh (ale)", "fe", h,
+                     fe("second", h, 0.75, mesh_motion="ale")))
+    rows.append(("FE P1 second order, cfl 1, moving mesh (ale)", "fe", 1 / 30, fe("second", 1 / 30, 1.0,
+                                                                                  mesh_motion="ale")))
     # b moved to each new mesh by plain P1 evaluation instead of the gradient-recovered one
     rows.append(("FE P1 second order, plain P1 transfer", "fe", 1 / 30,
                  fe("second", 1 / 30, 0.5, transfer="interpolate")))
