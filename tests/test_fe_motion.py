@@ -36,3 +36,56 @@ def test_reinit_keeps_the_area_of_its_contour(h):
     assert abs(a0 - exact) < 1e-2 * moved
     assert abs(cubic_contour_area(kept, g)[0] - exact) < 1e-2 * abs(cubic_contour_area(plain, g)[0] - exact)
     assert np.abs(kept - plain).max() == pytest.approx(np.abs(kept - plain).min())  # a constant shift
+
+
+@pytest.mark.parametrize("semi_implicit", [True, False])
+def test_heun_stages_on_the_block_equal_the_whole_grid_in_the_band(semi_implicit):
+    """Predictor and corrector run on the band's block (the implicit solve on the block widened by si_margin):
+    inside the band they are the whole grid's Heun stages, ``psi* = psi + S^-1 dt E(psi)`` and
+    ``psi* + S^-1 (psi + dt (E(psi) + E(psi*)) / 2 - psi*)``, to round-off; outside their blocks psi is left
+    clamped. The speed: the closest-point extension of a speed that varies along a peanut's contour."""
+    from fem_cell.levelset import contour_set, signed_distance
+    from fem_cell.levelset.band import NarrowBand
+    from fem_cell.levelset.curvature_si import SemiImplicitCurvature
+    from fem_cell.fe.motion import REINIT_BAND
+    from fem_cell.shapes import shape_polygon
+
+    g = Grid.from_extent((-1.5, 4.5, -1.5, 1.5), 1 / 30)
+    lim = REINIT_BAND * g.h
+    psi = np.clip(signed_distance(g, shape_polygon("peanut", (0.3, 0.1), 400)), -lim, lim)
+    dt = 0.5 * g.h / 3.3
+    motion = LevelSetMotion(ModelParams(C2=1.0), semi_implicit=semi_implicit, transport="weno5")
+
+    def speed(p):
+        poly = contour_set(p, g).polygons[0]
+        th = np.arctan2(poly[:, 1] - 0.1, poly[:, 0] - 0.3)
+        return poly, 2.0 + np.cos(th) + 0.3 * np.sin(3 * th)
+
+    Vg = motion.extend(g, psi, *speed(psi))
+    pred = motion.predict(g, psi, Vg, dt)
+    Vs = motion.extend(g, pred.psi, *speed(pred.psi))
+    out = motion.correct(g, psi, pred, Vs)
+
+    # the whole-grid stages, with the same extended speeds
+    si = SemiImplicitCurvature(g, dt, 1.0)
+    if semi_implicit:
+        rate0 = si.explicit_rhs(psi, Vg, "weno5")
+        star = psi + si.solve(dt * rate0)
+        rate1 = si.explicit_rhs(pred.psi, Vs, "weno5")
+        ref = pred.psi + si.solve(psi + 0.5 * dt * (rate0 + rate1) - pred.psi)
+    else:
+        from fem_cell.levelset.advect import normal_rhs
+
+        rate0 = normal_rhs(psi, Vg, g.h, "weno5")
+        star = psi + dt * rate0
+        ref = psi + 0.5 * dt * (rate0 + normal_rhs(pred.psi, Vs, g.h, "weno5"))
+    band = np.abs(psi) < lim
+    # round-off: the solve is cut si_margin cells beyond the block (1e-13 relative by construction)
+    assert np.abs(pred.psi - star)[band].max() < 1e-13
+    assert np.abs(out - ref)[band].max() < 1e-13
+    assert np.abs(pred.rate - rate0).max() < 1e-12
+    nb = NarrowBand(g, REINIT_BAND)
+    outside = np.ones(g.shape, dtype=bool)
+    outside[nb.implicit_block(pred.block.union(nb.block(pred.psi)), dt, motion.C2).slices] = False
+    assert np.all(np.abs(out[outside]) == lim)
+    assert outside.any() or semi_implicit  # (the implicit block: the whole grid at this dt)

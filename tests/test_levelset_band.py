@@ -89,3 +89,16 @@ def test_bad_input():
         NarrowBand(g, 0.0)
     with pytest.raises(ValueError, match="no node in the band"):
         NarrowBand(g, 2.0).block(np.ones(g.shape))
+
+
+def test_dilation_is_scipys():
+    """The compiled city-block dilation of the extension's band is scipy's binary_dilation (cross, iterated)."""
+    from scipy.ndimage import binary_dilation
+
+    from fem_cell.levelset.band import _dilate
+
+    rng = np.random.default_rng(3)
+    for k in range(12):
+        mask = rng.random((20 + 3 * k, 31)) < 0.02 * (k % 6 + 1)
+        for r in (1, 3, 5):
+            assert np.array_equal(_dilate(mask, r), binary_dilation(mask, iterations=r)), (k, r)

@@ -29,10 +29,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..levelset.advect import SCHEMES, normal_rhs
-from ..levelset.band import NarrowBand
+from ..levelset.advect import SCHEMES
+from ..levelset.band import Block, NarrowBand
 from ..levelset.contour import contour_set, refine_contour
-from ..levelset.curvature_si import SemiImplicitCurvature
 from ..levelset.grid import Grid
 from ..model import ModelParams
 from ..scene import SCHEMA
@@ -56,13 +55,16 @@ class Predicted(NamedTuple):
     psi : (nx, ny) ndarray
         The predicted level set psi* at ``t + dt``.
     rate : (nx, ny) ndarray
-        The explicit rate ``E(psi^n)`` it was moved with.
+        The explicit rate ``E(psi^n)`` it was moved with (0 outside ``block``).
     dt : float
+    block : Block
+        The block of psi^n's band the rate was computed on (:class:`~fem_cell.levelset.band.NarrowBand`).
     """
 
     psi: NDArray[np.float64]
     rate: NDArray[np.float64]
     dt: float
+    block: Block
 
 
 def cubic_contour_area(psi: NDArray[np.float64], grid: Grid) -> tuple[float, float] | None:
@@ -98,7 +100,7 @@ class LevelSetMotion:
         self.params = params
         self.semi_implicit = bool(semi_implicit)
         self.transport = transport
-        self._si: dict[float, SemiImplicitCurvature] = {}
+        self._solvers: dict = {}  # the bands' implicit solvers, kept from step to step
 
     @property
     def curvature_step(self) -> bool:
@@ -109,17 +111,19 @@ class LevelSetMotion:
     def extend(self, grid: Grid, psi: NDArray[np.float64], points: NDArray[np.float64],
                values: NDArray[np.float64]) -> NDArray[np.float64]:
         """Boundary values to the grid nodes of the band (0 beyond)."""
-        band = NarrowBand(grid, REINIT_BAND)
+        band = self._band(grid)
         blk = band.block(psi)
         Vg = np.zeros(grid.shape)
         Vg[blk.slices] = band.extend(psi, blk, points, values)
         return Vg
 
-    def _curvature(self, grid: Grid, dt: float) -> SemiImplicitCurvature:
-        si = self._si.get(dt)
-        if si is None or si.grid.shape != grid.shape:
-            si = self._si[dt] = SemiImplicitCurvature(grid, dt, self.params.C2)
-        return si
+    def _band(self, grid: Grid) -> NarrowBand:
+        return NarrowBand(grid, REINIT_BAND, solvers=self._solvers)
+
+    @property
+    def C2(self) -> float:
+        """The coefficient of the semi-implicit curvature motion (0 when there is none)."""
+        return self.params.C2 if self.curvature_step else 0.0
 
     def move(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
         """``psi^{n+1}`` from ``psi^n`` and the extended explicit speed ``Vg`` (Lie splitting).
@@ -128,34 +132,53 @@ class LevelSetMotion:
         the dominant protrusion motion second order in time (Heun) on the flux-free circle, whose
         translation and curvature flow commute (``docs/fe_solver.md``).
         """
-        band = NarrowBand(grid, REINIT_BAND)
+        band = self._band(grid)
         blk = band.block(psi)
-        return band.move(psi, blk, Vg[blk.slices], dt, self.params.C2 if self.curvature_step else 0.0,
-                         self.transport)
+        return band.move(psi, blk, Vg[blk.slices], dt, self.C2, self.transport)
 
-    def _rate(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-        """The explicit rate: ``C2 kappa |grad psi| - Vg |grad psi|`` (semi-implicit) or ``-Vg |grad psi|``."""
-        if self.curvature_step:
-            return self._curvature(grid, dt).explicit_rhs(psi, Vg, self.transport)
-        return normal_rhs(psi, Vg, grid.h, self.transport)
+    def _rate(self, band: NarrowBand, blk: Block, psi: NDArray[np.float64], Vg: NDArray[np.float64]
+              ) -> NDArray[np.float64]:
+        """The explicit rate, ``C2 kappa |grad psi| - Vg |grad psi|`` (semi-implicit) or ``-Vg |grad psi|``,
+        on the whole grid: computed on the block, 0 beyond (flat psi, ``Vg = 0``)."""
+        rate = np.zeros(band.grid.shape)
+        rate[blk.slices] = band.rate(psi, blk, Vg[blk.slices], self.C2, self.transport)
+        return rate
 
     def predict(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> Predicted:
         """Heun's predictor ``psi* = psi^n + (I - dt C2 L)^{-1} dt E(psi^n)`` (no preconditioner without it)."""
-        rate = self._rate(grid, psi, Vg, dt)
-        step = dt * rate
+        band = self._band(grid)
+        blk = band.block(psi)
+        rate = self._rate(band, blk, psi, Vg)
+        out = psi.copy()
         if self.curvature_step:
-            step = self._curvature(grid, dt).solve(step)
-        return Predicted(psi + step, rate, dt)
+            outer = band.implicit_block(blk, dt, self.C2)
+            o = outer.slices
+            out[o] = psi[o] + band.solver(outer.shape, dt * self.C2).solve(dt * rate[o])
+        else:
+            b = blk.slices
+            out[b] = psi[b] + dt * rate[b]
+        return Predicted(out, rate, dt, blk)
 
     def correct(self, grid: Grid, psi: NDArray[np.float64], pred: Predicted, Vg_star: NDArray[np.float64]
                 ) -> NDArray[np.float64]:
         """``psi^{n+1}``: Heun's value ``psi^n + dt (E(psi^n) + E(psi*)) / 2``, its difference from psi*
         preconditioned by ``(I - dt C2 L)^{-1}`` with the semi-implicit curvature."""
         dt = pred.dt
-        heun = psi + (0.5 * dt) * (pred.rate + self._rate(grid, pred.psi, Vg_star, dt))
+        band = self._band(grid)
+        # the union: psi* moved on the predictor's block, whose rate the average needs
+        blk = band.block(pred.psi).union(pred.block)
+        rate = self._rate(band, blk, pred.psi, Vg_star)
+        out = pred.psi.copy()
         if self.curvature_step:
-            return pred.psi + self._curvature(grid, dt).solve(heun - pred.psi)
-        return heun
+            # psi* differs from psi^n on the predictor's widened block, which this one contains
+            outer = band.implicit_block(blk, dt, self.C2)
+            o = outer.slices
+            heun = psi[o] + (0.5 * dt) * (pred.rate[o] + rate[o])
+            out[o] = pred.psi[o] + band.solver(outer.shape, dt * self.C2).solve(heun - pred.psi[o])
+        else:
+            b = blk.slices
+            out[b] = psi[b] + (0.5 * dt) * (pred.rate[b] + rate[b])
+        return out
 
     def reinit(self, psi: NDArray[np.float64], h: float, area: str = "subcell") -> NDArray[np.float64]:
         """Reinitialise in the band, then clamp ``|psi| <= REINIT_BAND h`` beyond it.

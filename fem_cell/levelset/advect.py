@@ -98,8 +98,9 @@ def _hamiltonian(a, b, c, d, s):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _godunov(psi, s, h, out):  # pragma: no cover - compiled
-    """out = Godunov |grad psi| upwinded for motion with the sign of s (ENO2 one-sided differences)."""
+def _godunov(psi, s, h, out, moving):  # pragma: no cover - compiled
+    """out = Godunov |grad psi| upwinded for motion with the sign of s (ENO2 one-sided differences);
+    ``moving``: 0 where ``s == 0`` (for the rate ``-s |grad psi|``, which is 0 there anyway)."""
     nx, ny = psi.shape
     for i in range(nx):
         im = max(i - 1, 0)
@@ -107,6 +108,9 @@ def _godunov(psi, s, h, out):  # pragma: no cover - compiled
         im2 = max(i - 2, 0)
         ip2 = min(i + 2, nx - 1)
         for j in range(ny):
+            if moving and s[i, j] == 0.0:
+                out[i, j] = 0.0
+                continue
             jm = max(j - 1, 0)
             jp = min(j + 1, ny - 1)
             jm2 = max(j - 2, 0)
@@ -142,13 +146,17 @@ def _weno5(v1, v2, v3, v4, v5):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _godunov_weno5(psi, s, h, out):  # pragma: no cover - compiled
-    """out = Godunov |grad psi| upwinded for motion with the sign of s (WENO5 one-sided differences)."""
+def _godunov_weno5(psi, s, h, out, moving):  # pragma: no cover - compiled
+    """out = Godunov |grad psi| upwinded for motion with the sign of s (WENO5 one-sided differences);
+    ``moving`` as in :func:`_godunov`."""
     nx, ny = psi.shape
     for i in range(nx):
         i0, i1, i2 = max(i - 3, 0), max(i - 2, 0), max(i - 1, 0)
         i4, i5, i6 = min(i + 1, nx - 1), min(i + 2, nx - 1), min(i + 3, nx - 1)
         for j in range(ny):
+            if moving and s[i, j] == 0.0:
+                out[i, j] = 0.0
+                continue
             j0, j1, j2 = max(j - 3, 0), max(j - 2, 0), max(j - 1, 0)
             j4, j5, j6 = min(j + 1, ny - 1), min(j + 2, ny - 1), min(j + 3, ny - 1)
             p = psi[i, j]
@@ -226,23 +234,26 @@ def advect_eno2(psi: NDArray[np.float64], U1, U2, h: float, dt: float) -> NDArra
     return psi + (0.5 * dt) * (l0 + l1)
 
 
-def godunov_norm(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2") -> NDArray[np.float64]:
+def godunov_norm(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2", *, moving: bool = False
+                 ) -> NDArray[np.float64]:
     """Godunov ``|grad psi|`` upwinded for motion with speed sign ``sign(V)``.
 
     ``scheme`` (:data:`SCHEMES`): the one-sided differences, ENO2 (second order) or WENO5 (fifth
-    order where psi is smooth).
+    order where psi is smooth). ``moving``: only where ``V != 0``, 0 elsewhere (what the rate
+    ``-V |grad psi|`` needs: the same rate, bitwise, without the work where the speed is 0, e.g.
+    beyond the band the extension fills).
     """
     kernel = _kernel(scheme)
     psi = _check_psi(psi)
     v = _as_field(V, psi.shape, "V")
     out = np.empty_like(psi)
-    kernel(psi, v, float(h), out)
+    kernel(psi, v, float(h), out, bool(moving))
     return out
 
 
 def normal_rhs(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2") -> NDArray[np.float64]:
     """``-V |grad psi|`` with Godunov upwinding (the right-hand side of :func:`advect_normal`)."""
-    return -_as_field(V, np.shape(psi), "V") * godunov_norm(psi, V, h, scheme)
+    return -_as_field(V, np.shape(psi), "V") * godunov_norm(psi, V, h, scheme, moving=True)
 
 
 def advect_normal(psi: NDArray[np.float64], V, h: float, dt: float, scheme: str = "eno2") -> NDArray[np.float64]:
@@ -256,10 +267,10 @@ def advect_normal(psi: NDArray[np.float64], V, h: float, dt: float, scheme: str 
     v = _as_field(V, psi.shape, "V")
     h = float(h)
     g = np.empty_like(psi)
-    kernel(psi, v, h, g)
+    kernel(psi, v, h, g, True)
     l0 = -v * g
     star = psi + dt * l0
-    kernel(star, v, h, g)
+    kernel(star, v, h, g, True)
     return psi + (0.5 * dt) * (l0 - v * g)
 
 

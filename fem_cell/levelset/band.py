@@ -31,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import binary_dilation
+from numba import njit
 
-from .advect import advect_normal
-from .curvature_si import SemiImplicitCurvature
+from .advect import advect_normal, godunov_norm
+from .curvature_si import HelmholtzSolver, SemiImplicitCurvature, kappa_grad_norm
 from .extension import closest_point_values
 from .grid import Grid
 from .reinit import reinitialize
@@ -74,6 +74,40 @@ class Block:
         """Index of this block inside the array of ``outer`` (which contains it)."""
         return (slice(self.i0 - outer.i0, self.i1 - outer.i0), slice(self.j0 - outer.j0, self.j1 - outer.j0))
 
+    def union(self, other: "Block") -> "Block":
+        """The smallest block containing both."""
+        return Block(min(self.i0, other.i0), max(self.i1, other.i1), min(self.j0, other.j0), max(self.j1, other.j1))
+
+
+@njit(cache=True)
+def _dilate(mask, r):  # pragma: no cover - compiled
+    """``mask`` grown by ``r`` nodes in the 4-neighbour (city-block) metric: ``scipy.ndimage.binary_dilation``
+    with its default cross iterated ``r`` times, by the two raster passes of the exact city-block distance."""
+    nx, ny = mask.shape
+    d = np.empty((nx, ny), np.int64)
+    for i in range(nx):
+        for j in range(ny):
+            if mask[i, j]:
+                d[i, j] = 0
+            else:
+                v = r + 1
+                if i > 0:
+                    v = min(v, d[i - 1, j] + 1)
+                if j > 0:
+                    v = min(v, d[i, j - 1] + 1)
+                d[i, j] = v
+    out = np.empty((nx, ny), np.bool_)
+    for i in range(nx - 1, -1, -1):
+        for j in range(ny - 1, -1, -1):
+            v = d[i, j]
+            if i < nx - 1:
+                v = min(v, d[i + 1, j] + 1)
+            if j < ny - 1:
+                v = min(v, d[i, j + 1] + 1)
+            d[i, j] = v
+            out[i, j] = v <= r
+    return out
+
 
 def si_margin(a: float, tol: float = 1e-13) -> int:
     """Cells beyond the band after which the semi-implicit solve may be cut (relative change ``tol``).
@@ -99,15 +133,31 @@ class NarrowBand:
     margin : int
         Cells added around the band's bounding box for the stencils (10: measured bitwise equality of
         the transport and the reinitialisation from 8 on).
+    solvers : dict, optional
+        Where :meth:`solver` keeps the implicit solvers it builds; pass the same dict to the bands of
+        later steps (the grid's origin moves with ``grid.follow``, the solvers do not depend on it).
     """
 
-    def __init__(self, grid: Grid, width: float = 20.0, margin: int = 10):
+    def __init__(self, grid: Grid, width: float = 20.0, margin: int = 10, *,
+                 solvers: dict | None = None):
         if not width > 0:
             raise ValueError(f"width must be positive (cells), got {width!r}")
         self.grid = grid
         self.width = float(width)
         self.margin = int(margin)
         self.limit = self.width * grid.h
+        # the implicit solvers by (block shape, dt C2, h): the block's size repeats from step to step
+        self._solvers: dict = {} if solvers is None else solvers
+
+    def solver(self, shape: tuple[int, int], a: float) -> HelmholtzSolver:
+        """The solver of ``(I - a L) u = f`` on a block of ``shape`` (kept for the next call)."""
+        key = (tuple(shape), float(a), self.grid.h)
+        hs = self._solvers.get(key)
+        if hs is None:
+            if len(self._solvers) >= 16:  # the cell's block grows and shrinks: keep only recent shapes
+                self._solvers.clear()
+            hs = self._solvers[key] = HelmholtzSolver(shape, self.grid.h, a)
+        return hs
 
     def clamp(self, psi: NDArray[np.float64]) -> NDArray[np.float64]:
         """psi limited to ``+-width h`` (in place)."""
@@ -126,7 +176,7 @@ class NarrowBand:
     def extend(self, psi: NDArray[np.float64], blk: Block, points, values) -> NDArray[np.float64]:
         """Boundary values by the closest-point rule on the block's band nodes (widened by 3), 0 elsewhere."""
         sub = psi[blk.slices]
-        mask = binary_dilation(np.abs(sub) < self.limit, iterations=3)
+        mask = _dilate(np.abs(sub) < self.limit, 3)
         out = np.zeros(sub.shape)
         g = blk.grid(self.grid)
         ii, jj = np.nonzero(mask)
@@ -153,6 +203,25 @@ class NarrowBand:
         out = psi.copy()
         out[blk.slices] = moved
         return out
+
+    def rate(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], C2: float = 0.0,
+             transport: str = "eno2") -> NDArray[np.float64]:
+        """The explicit rate ``C2 kappa |grad psi| - V |grad psi|`` on the block (``V`` on the block).
+
+        Outside the block the whole grid's rate is 0: psi is flat there (``kappa |grad psi| = 0``) and
+        ``V = 0``. Inside, the Godunov term is the whole grid's bitwise, the curvature term to round-off
+        (its cut-off for ``|grad psi| ~ 0`` is relative to the mean over the array).
+        """
+        sub = psi[blk.slices]
+        g = godunov_norm(sub, V, self.grid.h, transport, moving=True)
+        if C2 > 0.0:
+            return C2 * kappa_grad_norm(sub, self.grid.h) - V * g
+        return -V * g
+
+    def implicit_block(self, blk: Block, dt: float, C2: float) -> Block:
+        """The block the semi-implicit solve of a right-hand side on ``blk`` runs on: widened by
+        :func:`si_margin` cells (the solve is global; beyond that its tails are below round-off)."""
+        return blk.widened(si_margin(dt * C2 / self.grid.h**2), self.grid.shape)
 
     def advance(self, psi: NDArray[np.float64], points, values, dt: float, C2: float = 0.0
                 ) -> tuple[NDArray[np.float64], Block]:

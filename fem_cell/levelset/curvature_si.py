@@ -231,7 +231,7 @@ class SemiImplicitCurvature:
         rhs = self.C2 * kappa_grad_norm(psi, g.h)
         if V_rest is not None:
             v = np.broadcast_to(np.asarray(V_rest, dtype=float), g.shape)
-            rhs = rhs - v * godunov_norm(psi, v, g.h, transport)
+            rhs = rhs - v * godunov_norm(psi, v, g.h, transport, moving=True)
         return rhs
 
     def solve(self, r: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -85,7 +85,7 @@ def _setup(psi0, h, band):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _rhs(psi, psi0, S, D, iface, active, h, g, out):  # pragma: no cover - compiled
-    _godunov(psi, S, h, g)
+    _godunov(psi, S, h, g, False)
     nx, ny = psi.shape
     for i in range(nx):
         for j in range(ny):
