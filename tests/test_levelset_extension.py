@@ -78,3 +78,46 @@ def test_bad_input():
         extend_from_boundary(g, psi[:-1], sq, np.zeros(4))
     with pytest.raises(ValueError, match="non-finite"):
         extend_from_boundary(g, psi, sq, np.array([0, 1, np.nan, 0]))
+
+
+def _brute_force(q, polys, vals):
+    """The closest-point rule by brute force: nearest vertex over all of them (numpy argmin), then the nearer
+    of its two edges, the value linear along it."""
+    pts = np.concatenate(polys)
+    v = np.concatenate(vals)
+    idx = [np.arange(len(p)) for p in polys]
+    off = np.cumsum([0] + [len(p) for p in polys])[:-1]
+    prv = np.concatenate([o + (i - 1) % len(i) for o, i in zip(off, idx)])
+    nxt = np.concatenate([o + (i + 1) % len(i) for o, i in zip(off, idx)])
+    k = np.argmin(((q[:, None, :] - pts[None, :, :]) ** 2).sum(-1), axis=1)
+    best_d, best_v = np.full(len(q), np.inf), v[k]
+    for other in (prv[k], nxt[k]):
+        e = pts[other] - pts[k]
+        t = np.clip(((q - pts[k]) * e).sum(1) / (e * e).sum(1), 0.0, 1.0)
+        d = ((pts[k] + t[:, None] * e - q) ** 2).sum(1)
+        val = (1.0 - t) * v[k] + t * v[other]
+        best_v = np.where(d < best_d, val, best_v)
+        best_d = np.minimum(d, best_d)
+    return best_v
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_closest_point_search_equals_brute_force(seed):
+    """The x-sorted nearest-vertex sweep returns the brute-force values: random star-shaped polygons (one or
+    two, 7 to 400 vertices, uneven spacing), random queries in and around them, and the grid nodes of a band
+    (the stepper's queries, in grid order). Exact ties between equidistant vertices have probability 0 here."""
+    rng = np.random.default_rng(seed)
+    polys, vals = [], []
+    for c in range(1 + seed % 2):
+        n = int(rng.integers(7, 400))
+        th = np.sort(rng.uniform(0, 2 * np.pi, n))
+        r = 0.4 * (1.0 + 0.3 * np.sin(3 * th + rng.uniform(0, 6))) * rng.uniform(0.8, 1.2)
+        polys.append(np.column_stack([r * np.cos(th) + 1.2 * c, r * np.sin(th)]))
+        vals.append(rng.normal(size=n))
+    q = rng.uniform(-1.0, 2.0, size=(2000, 2))
+    g = Grid.from_extent((-1.0, 2.2, -1.0, 1.0), 0.04)
+    X, Y = g.mesh()
+    near = np.abs(np.hypot(X, Y) - 0.4) < 0.3
+    q = np.concatenate([q, np.column_stack([X[near], Y[near]])])
+    got = closest_point_values(q, polys if len(polys) > 1 else polys[0], vals if len(vals) > 1 else vals[0])
+    assert np.array_equal(got, _brute_force(q, polys, vals))

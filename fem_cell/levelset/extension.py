@@ -62,8 +62,11 @@ def _as_polygons(points, values) -> tuple[NDArray, NDArray, NDArray, NDArray]:
 
 
 @njit(cache=True)
-def _closest_kernel(q, pts, vals, prv, nxt, xs, order):  # pragma: no cover - compiled
-    """For each query: nearest vertex (x-sorted sweep), then the nearer of its two edges, value interpolated."""
+def _closest_kernel(q, pts, vals, prv, nxt, xs, ys, order):  # pragma: no cover - compiled
+    """For each query: nearest vertex (x-sorted sweep), then the nearer of its two edges, value interpolated.
+
+    ``xs, ys``: the vertices sorted by x (``order``), contiguous, so that the sweep reads them in sequence.
+    """
     m, n = q.shape[0], pts.shape[0]
     out = np.empty(m)
     k = 0
@@ -72,28 +75,29 @@ def _closest_kernel(q, pts, vals, prv, nxt, xs, order):  # pragma: no cover - co
         j0 = np.searchsorted(xs, qx)
         # start from the previous query's vertex (neighbouring nodes share it mostly): an early cut-off
         best = (pts[k, 0] - qx) ** 2 + (pts[k, 1] - qy) ** 2
+        jb = -1
         j = j0
         while j < n:
             dx = xs[j] - qx
             if dx * dx > best:
                 break
-            o = order[j]
-            dy = pts[o, 1] - qy
+            dy = ys[j] - qy
             d = dx * dx + dy * dy
             if d < best:
-                best, k = d, o
+                best, jb = d, j
             j += 1
         j = j0 - 1
         while j >= 0:
             dx = xs[j] - qx
             if dx * dx > best:
                 break
-            o = order[j]
-            dy = pts[o, 1] - qy
+            dy = ys[j] - qy
             d = dx * dx + dy * dy
             if d < best:
-                best, k = d, o
+                best, jb = d, j
             j -= 1
+        if jb >= 0:
+            k = order[jb]
         ax, ay = pts[k, 0], pts[k, 1]
         best_d, best_v = np.inf, vals[k]
         for side in range(2):
@@ -120,8 +124,8 @@ def closest_point_values(query: NDArray[np.float64], points, values) -> NDArray[
     pts, vals, prv, nxt = _as_polygons(points, values)
     q = np.ascontiguousarray(np.asarray(query, dtype=float).reshape(-1, 2))
     order = np.argsort(pts[:, 0], kind="stable")
-    xs = np.ascontiguousarray(pts[order, 0])
-    return _closest_kernel(q, np.ascontiguousarray(pts), vals, prv, nxt, xs, order)
+    xs, ys = np.ascontiguousarray(pts[order, 0]), np.ascontiguousarray(pts[order, 1])
+    return _closest_kernel(q, np.ascontiguousarray(pts), vals, prv, nxt, xs, ys, order)
 
 
 def extend_from_boundary(
