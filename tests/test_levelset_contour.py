@@ -141,3 +141,33 @@ def test_empty():
     g = Grid.from_extent((0.0, 1.0, 0.0, 1.0), 0.1)
     cs = contour_set(np.ones(g.shape), g)
     assert cs.polygons == [] and cs.n_components == 0 and not cs.touches_edge
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_contours_on_the_inside_box_equal_the_whole_grid(seed):
+    """contour_set runs marching squares on the bounding box of psi <= 0 (one node wider): the polygons,
+    their order and starting vertices are those of scikit-image on the whole grid, to round-off in the
+    vertex coordinates. Random blobs (several components, holes, nodes exactly at 0), away from the edge."""
+    from skimage import measure
+
+    from fem_cell.levelset.contour import _clean
+
+    rng = np.random.default_rng(seed)
+    g = Grid.from_extent((-1.0, 2.0, -1.0, 1.0), 0.025)
+    X, Y = g.mesh()
+    psi = np.full(g.shape, 0.3)
+    for _ in range(4):
+        c = rng.uniform([-0.5, -0.5], [1.5, 0.5])
+        psi = np.minimum(psi, np.hypot(X - c[0], Y - c[1]) - rng.uniform(0.05, 0.3))
+    psi = np.maximum(psi, 0.08 - np.hypot(X - 0.5, Y))  # a hole, if a blob covers it
+    psi[np.abs(psi) < 0.004] = 0.0  # vertices on nodes
+    cs = contour_set(psi, g)
+    ref = []
+    for c in measure.find_contours(psi, 0.0, positive_orientation="low"):
+        p = _clean(np.column_stack([g.x0 + c[:, 0] * g.h, g.y0 + c[:, 1] * g.h]), 1e-12 * g.h)
+        if len(p) >= 3:
+            ref.append(p)
+    ref.sort(key=lambda p: -abs(polygon_signed_area(p)))
+    assert cs.n_components + cs.n_holes == len(ref) >= 2
+    for p, r in zip(cs.polygons, ref):
+        assert p.shape == r.shape and np.abs(p - r).max() < 1e-14

@@ -99,19 +99,28 @@ def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") ->
         x, y = grid.x[where[0]], grid.y[where[1]]
         raise ValueError(f"the zero contour of psi reaches the grid edge near ({x:.4g}, {y:.4g}): "
                          "the cell left the grid (enlarge grid.extent or set grid.follow)")
-    offset = 0.0
+    # the contours run through the cells with a corner at psi <= 0: marching squares on their bounding
+    # box (one node wider) finds the same segments in the same order, without the cells far from the cell
+    i0 = j0 = 0
     field = psi
     if touches:
         # a ring of positive ghost nodes closes the contours just outside the edge; clip them back onto it
         field = np.pad(psi, 1, constant_values=max(float(np.abs(psi).max()), grid.h))
-        offset = 1.0
+        i0 = j0 = -1
+    else:
+        inside = psi <= 0.0
+        rows = np.flatnonzero(inside.any(axis=1))
+        cols = np.flatnonzero(inside.any(axis=0))
+        if len(rows):
+            i0, j0 = max(int(rows[0]) - 1, 0), max(int(cols[0]) - 1, 0)
+            field = psi[i0:int(rows[-1]) + 2, j0:int(cols[-1]) + 2]
     tol = 1e-12 * grid.h
     polys, areas = [], []
     # positive_orientation="low": psi < 0 on the left in (i, j), and (i, j) -> (x, y) keeps orientation
     for c in measure.find_contours(field, 0.0, positive_orientation="low"):
         p = np.empty_like(c)
-        p[:, 0] = grid.x0 + (c[:, 0] - offset) * grid.h
-        p[:, 1] = grid.y0 + (c[:, 1] - offset) * grid.h
+        p[:, 0] = grid.x0 + (c[:, 0] + i0) * grid.h
+        p[:, 1] = grid.y0 + (c[:, 1] + j0) * grid.h
         if touches:
             x0, x1, y0, y1 = grid.extent
             p[:, 0] = np.clip(p[:, 0], x0, x1)
