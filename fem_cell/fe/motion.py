@@ -12,14 +12,15 @@ r"""The level-set stages of the FE step: extension of V_n, transport of psi, rei
   with the speed of psi^n, the corrector averages that rate with the rate of the predicted psi* at
   its own speed; with the semi-implicit curvature, only the correction towards Heun's value is
   preconditioned (the ``"corrected"`` form of
-  :meth:`~fem_cell.levelset.curvature_si.SemiImplicitCurvature.step`), second order in time; these two
-  run on the whole grid (the transport and curvature values inside the band are the band's, to round-off);
+  :meth:`~fem_cell.levelset.curvature_si.SemiImplicitCurvature.step`), second order in time;
 * :meth:`LevelSetMotion.reinit` -- reinitialisation in a band of :data:`REINIT_BAND` cells,
   psi clamped to ``|psi| <= REINIT_BAND h`` beyond it.
 
-All three run on the block of nodes around the band ``|psi| < REINIT_BAND h``
-(:class:`fem_cell.levelset.band.NarrowBand`): a clamped, flat psi does not move, and inside the band
-the values are those of the whole-grid computation (to round-off; ``tests/test_levelset_band.py``).
+All of them run on the block of nodes around the band ``|psi| < REINIT_BAND h``
+(:class:`fem_cell.levelset.band.NarrowBand`), the implicit solves on that block widened by
+:func:`~fem_cell.levelset.band.si_margin` cells: a clamped, flat psi does not move, and inside the band
+the values are those of the whole-grid computation (to round-off; ``tests/test_levelset_band.py``,
+``tests/test_fe_motion.py``).
 """
 
 from __future__ import annotations

@@ -15,7 +15,11 @@ through flat, equal values), rebuilt from psi at every step so that it follows t
   widened by :func:`si_margin` cells: the implicit solve is global, its Green's function decays by a
   factor ``r(dt C2 / h^2)`` per cell, and cutting it ``m`` cells beyond the band changes the band by
   about ``r^(2m)`` relative; the margin makes that ``1e-13``;
-* **reinitialisation** on the block, then the clamp (:meth:`NarrowBand.reinit`).
+* **reinitialisation** on the block, then the clamp (:meth:`NarrowBand.reinit`);
+* the stages of **Heun's method for the coupled FE step** (:meth:`fem_cell.fe.motion.LevelSetMotion.predict`,
+  ``correct``) from the same pieces: the explicit rate on the block (:meth:`NarrowBand.rate`; 0 beyond it,
+  where psi is flat and the speed 0), the preconditioning solve on :meth:`NarrowBand.implicit_block` with a
+  solver kept per block shape (:meth:`NarrowBand.solver`; the block's size repeats from step to step).
 
 Inside the band the values equal those of the same operations on the whole grid: bitwise for the
 transport, to round-off for the extension (ties between equidistant boundary vertices), the
