@@ -1,0 +1,104 @@
+"""Settled-state error of FE runs against the traveling domain's fixed point, one row per setting.
+
+The runs of ``fem-cell study work-precision`` (the scene's circle in the 3 x 3 window that follows it, to
+T = 1.5, settled over t in [1, 1.5]) for settings given on the command line, each a comma-separated list of
+scene overrides; the reference is the study's fixed point (recomputed, a few seconds). With ``--grad-psi``
+it prints instead the mean ``|grad psi|`` (central differences) at the grid nodes within 2 h of the zero
+contour after each step of two reinitialisation cycles of the first setting.
+
+Run::
+
+    .venv/bin/python benchmarks/settled_error.py --out /tmp/settled "" "method.fe.reinit_every=20" \\
+        "grid.h=1/45,method.fe.mesh_size=0.05,method.fe.reinit_area=contour"
+    .venv/bin/python benchmarks/settled_error.py --grad-psi ""
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import tempfile
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+import fem_cell  # noqa: F401  (runtime settings first)
+from fem_cell.scene import load_scene, parse_override
+from fem_cell.studies.common import run_case, window_extent
+
+wp = importlib.import_module("fem_cell.studies.work_precision")
+
+
+def _settings(spec: str) -> dict:
+    """``"key=value,key=value"`` -> scene overrides (``grid.h=1/45`` as a fraction)."""
+    out: dict = {"method.name": "fe"}
+    for item in filter(None, (s.strip() for s in spec.split(","))):
+        key, _, value = item.partition("=")
+        out[key] = float(Fraction(value)) if "/" in value else parse_override(f"{key}={value}")[1]
+    return out
+
+
+def _base(scene):
+    window = window_extent(scene.with_changes(**{"grid.h": 0.2}), wp.WINDOW_HALF)
+    return scene.with_changes(**{"time.T": wp.SETTLED_T, "grid.extent": window, "grid.follow": True,
+                                 "output.every": wp.SETTLED_T})
+
+
+def settled_rows(specs: list[str], out: Path) -> str:
+    """The markdown table of the runs of ``specs``."""
+    base = _base(load_scene("demos/scenes/circle.toml", []))
+    ref = wp._traveling_reference(base, out, quick=False)
+    lines = ["| settings | steps | CPU s | area | perimeter | speed | max |", "|---|---|---|---|---|---|---|"]
+    for i, spec in enumerate(specs):
+        case = run_case(base, out, f"run{i}", _settings(spec))
+        if case.status != "ok":
+            lines.append(f"| {spec or '(defaults)'} | - | - | {case.status} | | | |")
+            continue
+        st = wp.settled_state(out / f"run{i}" / "diagnostics.csv", "fe", wp.SETTLED_FROM)
+        err = {q: st[q] / ref[q] - 1.0 for q in wp.SETTLED_QUANTITIES}
+        lines.append(f"| {spec or '(defaults)'} | {case.steps} | {case.cpu_s:.1f} | "
+                     + " | ".join(f"{100 * err[q]:+.3f} %" for q in wp.SETTLED_QUANTITIES)
+                     + f" | {100 * max(abs(v) for v in err.values()):.3f} % |")
+        print(lines[-1], flush=True)
+    return "\n".join(lines)
+
+
+def grad_psi_cycle(spec: str) -> str:
+    """Mean ``|grad psi|`` near the contour after each step of two reinitialisation cycles (after two
+    cycles of warm-up)."""
+    from fem_cell.fe import make_stepper
+
+    sc = _base(load_scene("demos/scenes/circle.toml", [])).with_changes(**_settings(spec))
+    st = make_stepper(sc)
+    dt = st.suggested_dt()
+    J = st.opts.reinit_every
+    rows = []
+    for n in range(1, 4 * J + 1):
+        st.advance(dt)
+        if n > 2 * J:
+            g = np.hypot(*np.gradient(st.psi, st.h))
+            near = np.abs(st.psi) < 2.0 * st.h
+            rows.append(f"| {n} | {'yes' if n % J == 0 else ''} | {g[near].mean():.4f} |")
+    return "| step | reinitialised | mean abs(grad psi) within 2 h |\n|---|---|---|\n" + "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("specs", nargs="+", help='comma-separated scene overrides per run ("" = the defaults)')
+    ap.add_argument("--out", type=Path, default=None, help="run folder (default: a temporary one)")
+    ap.add_argument("--grad-psi", action="store_true", help="|grad psi| over two reinitialisation cycles")
+    args = ap.parse_args(argv)
+    if args.grad_psi:
+        print(grad_psi_cycle(args.specs[0]))
+        return
+    if args.out is None:
+        with tempfile.TemporaryDirectory() as tmp:
+            print(settled_rows(args.specs, Path(tmp)))
+    else:
+        args.out.mkdir(parents=True, exist_ok=True)
+        print(settled_rows(args.specs, args.out))
+
+
+if __name__ == "__main__":
+    main()
