@@ -309,27 +309,27 @@ def _contour_measures(stepper):
 
 #: ``python tests/test_fe_stepper.py seed-shapes`` (docs/fe_solver.md): |FE - FD| of the zero-contour area,
 #: perimeter and xc of each seed shape at t = 0.5556, both at grid h (FE mesh 1.5 h, SEED_FE), h in SEED_HS.
-#: Order 1.9 in area and perimeter, 1.0-1.3 in xc (FD is first order).
+#: Order 1.8-1.9 in area and perimeter, 1.0-1.3 in xc (FD is first order).
 SEED_HS = (1 / 10, 1 / 15, 1 / 20, 1 / 30)
 SEED_TABLE = {
-    "circle": {"area": (2.562e-02, 1.114e-02, 6.610e-03, 3.123e-03),
-               "perimeter": (6.474e-02, 2.809e-02, 1.657e-02, 7.836e-03),
-               "xc": (2.344e-02, 1.614e-02, 1.203e-02, 7.159e-03)},
-    "ellipse": {"area": (2.510e-02, 1.177e-02, 6.997e-03, 3.249e-03),
-                "perimeter": (6.201e-02, 2.988e-02, 1.764e-02, 8.199e-03),
-                "xc": (2.494e-02, 1.864e-02, 1.414e-02, 8.252e-03)},
-    "peanut": {"area": (2.893e-02, 1.326e-02, 8.114e-03, 3.756e-03),
-               "perimeter": (7.352e-02, 3.367e-02, 2.026e-02, 9.439e-03),
-               "xc": (3.441e-02, 2.004e-02, 1.522e-02, 9.426e-03)},
-    "petal": {"area": (2.682e-02, 1.161e-02, 6.912e-03, 3.314e-03),
-              "perimeter": (6.679e-02, 2.871e-02, 1.746e-02, 8.267e-03),
-              "xc": (3.199e-02, 2.025e-02, 1.484e-02, 7.783e-03)},
+    "circle": {"area": (2.614e-02, 1.154e-02, 6.899e-03, 3.341e-03),
+               "perimeter": (6.605e-02, 2.909e-02, 1.731e-02, 8.388e-03),
+               "xc": (2.507e-02, 1.733e-02, 1.295e-02, 7.787e-03)},
+    "ellipse": {"area": (2.557e-02, 1.213e-02, 7.267e-03, 3.439e-03),
+                "perimeter": (6.317e-02, 3.083e-02, 1.834e-02, 8.689e-03),
+                "xc": (2.642e-02, 1.975e-02, 1.494e-02, 8.797e-03)},
+    "peanut": {"area": (2.935e-02, 1.359e-02, 8.335e-03, 3.892e-03),
+               "perimeter": (7.458e-02, 3.453e-02, 2.083e-02, 9.792e-03),
+               "xc": (3.558e-02, 2.089e-02, 1.592e-02, 9.885e-03)},
+    "petal": {"area": (2.747e-02, 1.203e-02, 7.269e-03, 3.529e-03),
+              "perimeter": (6.835e-02, 2.975e-02, 1.835e-02, 8.806e-03),
+              "xc": (3.374e-02, 2.130e-02, 1.564e-02, 8.305e-03)},
 }
 SEED_SHAPES = tuple(SEED_TABLE)
 
 
-#: The FE options :data:`SEED_TABLE` was measured with: remeshed every step, b moved by plain P1 evaluation.
-SEED_FE = ["method.fe.mesh_motion=remesh", "method.fe.transfer=interpolate"]
+#: The FE options :data:`SEED_TABLE` was measured with beyond the scenes' (none: the defaults).
+SEED_FE: list[str] = []
 
 
 def seed_shape_differences(shape: str, h: float) -> dict[str, float]:
