@@ -72,6 +72,33 @@ def test_boundary_geometry_second_order():
         assert errs[-1] < bound, (name, errs, bound)
 
 
+def test_boundary_geometry_is_the_interpolated_grid_fields():
+    """The compiled evaluation at the points equals the grid fields of ``normals`` and ``curvature`` on the
+    points' block, interpolated by ``map_coordinates(order=1)`` (what it replaces), to round-off: a wavy
+    non-distance psi, random points, some next to the grid edge (its linear ghost nodes)."""
+    from scipy.ndimage import map_coordinates
+
+    from fem_cell.levelset.geometry import curvature, normals
+
+    g = Grid.from_extent((-1, 1, -1, 1), 1 / 20)
+    X, Y = g.mesh()
+    psi = (X / 0.7) ** 2 + (Y / 0.5) ** 2 - 1 + 0.1 * np.sin(5 * X) * np.cos(3 * Y)
+    rng = np.random.default_rng(7)
+    for pts in (rng.uniform(-0.6, 0.6, (200, 2)), rng.uniform(-1, 1, (200, 2))):
+        phi, kap = boundary_geometry(psi, g, pts)
+        c = np.vstack([(pts[:, 0] - g.x0) / g.h, (pts[:, 1] - g.y0) / g.h])
+        lo = np.maximum(np.floor(c.min(axis=1)).astype(int) - 2, 0)
+        hi = np.minimum(np.floor(c.max(axis=1)).astype(int) + 4, g.shape)
+        block = psi[lo[0]:hi[0], lo[1]:hi[1]]
+        c -= lo[:, None]
+        nx_, ny_ = normals(block, g.h)
+        ref_phi = np.arctan2(map_coordinates(ny_, c, order=1, mode="nearest"),
+                             map_coordinates(nx_, c, order=1, mode="nearest"))
+        ref_kap = map_coordinates(curvature(block, g.h), c, order=1, mode="nearest")
+        assert np.abs(phi - ref_phi).max() < 1e-13
+        assert np.abs(kap - ref_kap).max() < 1e-12 * np.abs(ref_kap).max()
+
+
 def test_flux_free_circle_follows_the_ode():
     """terms without "flux": the circle stays a circle with R' = A - C2/R, xc' = B (b not solved).
 

@@ -21,13 +21,12 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
-from scipy.ndimage import map_coordinates
 from scipy.spatial import cKDTree
 
 from ..errors import SolverFailure
 from ..levelset.contour import CONTOUR_RULES, contour_set, refine_contour
-from ..levelset.geometry import curvature, normals
 from ..levelset.grid import Grid
 from ..model import ModelParams, normal_speed
 from .flux import BoundaryFlux
@@ -94,6 +93,74 @@ def sample_boundary(rb: ResampledBoundary, h: float) -> BoundarySample:
     return BoundarySample(s, rb.spline(s), L)
 
 
+@njit(cache=True)
+def _row_ghosted(p, i, j):  # pragma: no cover - compiled
+    """``p[i, j]`` for ``-1 <= i <= nx`` (``j`` inside): the linearly extrapolated ghost rows."""
+    nx = p.shape[0]
+    if i < 0:
+        return 2.0 * p[0, j] - p[1, j]
+    if i >= nx:
+        return 2.0 * p[nx - 1, j] - p[nx - 2, j]
+    return p[i, j]
+
+
+@njit(cache=True)
+def _ghosted(p, i, j):  # pragma: no cover - compiled
+    """``p[i, j]`` for ``-1 <= i <= nx``, ``-1 <= j <= ny``: the ring of ghost nodes of
+    :func:`fem_cell.levelset.geometry._pad_linear` (rows first, then columns, so the corners as there)."""
+    ny = p.shape[1]
+    if j < 0:
+        return 2.0 * _row_ghosted(p, i, 0) - _row_ghosted(p, i, 1)
+    if j >= ny:
+        return 2.0 * _row_ghosted(p, i, ny - 1) - _row_ghosted(p, i, ny - 2)
+    return _row_ghosted(p, i, j)
+
+
+@njit(cache=True)
+def _geometry_at(p, u, v, h, phi, kappa):  # pragma: no cover - compiled
+    """Normal angle and curvature of the block ``p`` bilinearly interpolated at the node coordinates
+    ``(u, v)``: the central differences of :func:`fem_cell.levelset.geometry.normals` and ``curvature``
+    ("formula", its ``|grad psi| ~ 0`` cut-off relative to the mean over the block) at the 4 nodes of each
+    point, as ``map_coordinates(order=1, mode="nearest")`` of those grid fields would read them."""
+    nx, ny = p.shape
+    total = 0.0
+    for i in range(nx):
+        for j in range(ny):
+            px = (_ghosted(p, i + 1, j) - _ghosted(p, i - 1, j)) / (2.0 * h)
+            py = (_ghosted(p, i, j + 1) - _ghosted(p, i, j - 1)) / (2.0 * h)
+            total += px * px + py * py
+    tol = 1e-12 * max(total / (nx * ny), 1e-300)
+    for k in range(u.shape[0]):
+        uu = min(max(u[k], 0.0), nx - 1.0)
+        vv = min(max(v[k], 0.0), ny - 1.0)
+        i0 = min(int(math.floor(uu)), nx - 2)
+        j0 = min(int(math.floor(vv)), ny - 2)
+        t, s = uu - i0, vv - j0
+        ax = ay = kap = 0.0
+        for a in range(2):
+            for b in range(2):
+                i, j = i0 + a, j0 + b
+                w = (t if a else 1.0 - t) * (s if b else 1.0 - s)
+                c = p[i, j]
+                e, wst = _ghosted(p, i + 1, j), _ghosted(p, i - 1, j)
+                n, so = _ghosted(p, i, j + 1), _ghosted(p, i, j - 1)
+                px = (e - wst) / (2.0 * h)
+                py = (n - so) / (2.0 * h)
+                g = math.hypot(px, py)
+                inv = 1.0 / max(g, 1e-300) if g > 0.0 else 0.0
+                ax += w * (px * inv)
+                ay += w * (py * inv)
+                g2 = px * px + py * py
+                if g2 > tol:
+                    pxx = (e - 2.0 * c + wst) / h**2
+                    pyy = (n - 2.0 * c + so) / h**2
+                    pxy = (_ghosted(p, i + 1, j + 1) - _ghosted(p, i + 1, j - 1) - _ghosted(p, i - 1, j + 1)
+                           + _ghosted(p, i - 1, j - 1)) / (4.0 * h**2)
+                    kap += w * ((pxx * py * py - 2.0 * px * py * pxy + pyy * px * px) / g2**1.5)
+        phi[k] = math.atan2(ay, ax)
+        kappa[k] = kap
+
+
 def boundary_geometry(psi: NDArray[np.float64], grid: Grid, points: NDArray[np.float64]
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Normal angle ``phi`` and curvature ``kappa`` of psi at boundary points.
@@ -103,21 +170,20 @@ def boundary_geometry(psi: NDArray[np.float64], grid: Grid, points: NDArray[np.f
     bilinearly to the points; ``phi = atan2(n_y, n_x)`` of the interpolated
     normal (interpolating the angle itself would break at ``+-pi``). Second
     order for a smooth psi (tested in ``tests/test_fe_stepper.py``), and the
-    same grid formulas as the FD reference.
+    same grid formulas as the FD reference (evaluated by a compiled pass at
+    the 4 nodes around each point only; the values of the grid fields and
+    ``scipy.ndimage.map_coordinates`` to round-off, ``tests/test_fe_stepper.py``).
     """
-    coords = np.vstack([(points[:, 0] - grid.x0) / grid.h, (points[:, 1] - grid.y0) / grid.h])
+    u = (points[:, 0] - grid.x0) / grid.h
+    v = (points[:, 1] - grid.y0) / grid.h
     # Only the block of nodes around the points (plus 2 for the 3x3 stencils): the same values at the
-    # nodes the interpolation reads as on the whole grid, and the cell covers a small part of the grid.
-    lo = np.maximum(np.floor(coords.min(axis=1)).astype(int) - 2, 0)
-    hi = np.minimum(np.floor(coords.max(axis=1)).astype(int) + 4, grid.shape)
-    block = psi[lo[0]:hi[0], lo[1]:hi[1]]
-    coords -= lo[:, None]
-    nx_, ny_ = normals(block, grid.h)
-    kap = curvature(block, grid.h)
-    ax = map_coordinates(nx_, coords, order=1, mode="nearest")
-    ay = map_coordinates(ny_, coords, order=1, mode="nearest")
-    k = map_coordinates(kap, coords, order=1, mode="nearest")
-    return np.arctan2(ay, ax), k
+    # nodes the interpolation reads as on the whole grid, and the cell covers a small part of the grid;
+    # the block also sets the scale of curvature's cut-off
+    lo = np.maximum([int(math.floor(u.min())) - 2, int(math.floor(v.min())) - 2], 0)
+    hi = np.minimum([int(math.floor(u.max())) + 4, int(math.floor(v.max())) + 4], grid.shape)
+    phi, kappa = np.empty(len(u)), np.empty(len(u))
+    _geometry_at(psi[lo[0]:hi[0], lo[1]:hi[1]], u - lo[0], v - lo[1], float(grid.h), phi, kappa)
+    return phi, kappa
 
 
 def flux_on_boundary(flux: BoundaryFlux, sample: BoundarySample) -> NDArray[np.float64]:
