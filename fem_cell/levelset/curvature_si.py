@@ -114,47 +114,90 @@ def _axis_modes(n: int, h: float) -> NDArray[np.float64]:
     return np.concatenate([[0.0, 0.0], -4.0 / h**2 * np.sin(k * math.pi / (2.0 * (n - 1))) ** 2])
 
 
+@njit(cache=True)
+def _split_linear(f, interior):  # pragma: no cover - compiled
+    """Along the last axis: ``c0 = f[:, 0]``, ``c1 = (f[:, -1] - c0) / (n - 1)``, and into ``interior`` the rest
+    ``f[:, j] - (c0 + j c1)`` at ``j = 1 .. n - 2``; returns ``c0, c1``."""
+    m, n = f.shape
+    c0 = np.empty(m)
+    c1 = np.empty(m)
+    for i in range(m):
+        a = f[i, 0]
+        b = (f[i, n - 1] - a) / (n - 1)
+        c0[i], c1[i] = a, b
+        for j in range(1, n - 1):
+            interior[i, j - 1] = f[i, j] - (a + j * b)
+    return c0, c1
+
+
+@njit(cache=True)
+def _join_linear(c0, c1, interior, out):  # pragma: no cover - compiled
+    """Inverse of :func:`_split_linear`: ``out[:, j] = c0 + j c1`` (+ ``interior[:, j - 1]`` inside)."""
+    m, n = out.shape
+    for i in range(m):
+        out[i, 0] = c0[i]
+        for j in range(1, n - 1):
+            out[i, j] = (c0[i] + j * c1[i]) + interior[i, j - 1]
+        out[i, n - 1] = c0[i] + (n - 1) * c1[i]
+
+
 def _to_modes(f: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficients along the last axis: [value at 0, slope per node, DST-I of the rest on the interior]."""
-    n = f.shape[-1]
-    c0 = f[:, :1]
-    c1 = (f[:, -1:] - c0) / (n - 1)
+    f = np.ascontiguousarray(f)
     out = np.empty_like(f)
-    out[:, :1], out[:, 1:2] = c0, c1
-    out[:, 2:] = dst(f[:, 1:-1] - (c0 + np.arange(1, n - 1) * c1), type=1, axis=-1, overwrite_x=True)
+    interior = np.empty((f.shape[0], f.shape[1] - 2))
+    out[:, 0], out[:, 1] = _split_linear(f, interior)
+    out[:, 2:] = dst(interior, type=1, axis=-1, overwrite_x=True)
     return out
 
 
 def _from_modes(c: NDArray[np.float64]) -> NDArray[np.float64]:
     """Inverse of :func:`_to_modes`."""
-    n = c.shape[-1]
-    out = c[:, :1] + np.arange(n) * c[:, 1:2]
-    out[:, 1:-1] += idst(c[:, 2:], type=1, axis=-1)
+    out = np.empty_like(c)
+    _join_linear(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
+                 np.ascontiguousarray(idst(c[:, 2:], type=1, axis=-1)), out)
     return out
 
 
 @njit(cache=True)
-def _tridiagonal_x(c, r, shift):  # pragma: no cover - compiled
-    """In place, for each column l: ``(1 + shift_l) u_i - r (u_{i-1} - 2 u_i + u_{i+1}) = c_i`` on the
-    interior rows, ``(1 + shift_l) u_i = c_i`` on the first and last (the zero rows of the 1D operator).
-    Thomas' algorithm; the rows are diagonally dominant (``shift >= 0``)."""
-    nx, ny = c.shape
-    cp = np.empty(nx)
+def _thomas_factors(nx, r, shift):  # pragma: no cover - compiled
+    """The elimination factors of :func:`_tridiagonal_x` for each column: the divisors ``den`` and the
+    multipliers ``cp`` (they depend on the system only, not on the right-hand side)."""
+    ny = shift.shape[0]
+    cp = np.zeros((nx, ny))
+    den = np.zeros((nx, ny))
     for l in range(ny):
         d0 = 1.0 + shift[l]
         b = d0 + 2.0 * r
-        c[0, l] /= d0
-        c[nx - 1, l] /= d0
+        den[0, l] = d0
+        den[nx - 1, l] = d0
+        cp[1, l] = -r / b
+        den[1, l] = b
+        for i in range(2, nx - 1):
+            den[i, l] = b + r * cp[i - 1, l]
+            cp[i, l] = -r / den[i, l]
+    return cp, den
+
+
+@njit(cache=True)
+def _tridiagonal_x(c, r, cp, den):  # pragma: no cover - compiled
+    """In place, for each column l: ``(1 + shift_l) u_i - r (u_{i-1} - 2 u_i + u_{i+1}) = c_i`` on the
+    interior rows, ``(1 + shift_l) u_i = c_i`` on the first and last (the zero rows of the 1D operator).
+    Thomas' algorithm with the factors of :func:`_thomas_factors`, row by row (all columns at once); the
+    rows are diagonally dominant (``shift >= 0``)."""
+    nx, ny = c.shape
+    for l in range(ny):
+        c[0, l] /= den[0, l]
+        c[nx - 1, l] /= den[nx - 1, l]
         c[1, l] += r * c[0, l]
         c[nx - 2, l] += r * c[nx - 1, l]
-        cp[1] = -r / b
-        c[1, l] /= b
-        for i in range(2, nx - 1):
-            den = b + r * cp[i - 1]
-            cp[i] = -r / den
-            c[i, l] = (c[i, l] + r * c[i - 1, l]) / den
-        for i in range(nx - 3, 0, -1):
-            c[i, l] -= cp[i] * c[i + 1, l]
+        c[1, l] /= den[1, l]
+    for i in range(2, nx - 1):
+        for l in range(ny):
+            c[i, l] = (c[i, l] + r * c[i - 1, l]) / den[i, l]
+    for i in range(nx - 3, 0, -1):
+        for l in range(ny):
+            c[i, l] -= cp[i, l] * c[i + 1, l]
 
 
 class HelmholtzSolver:
@@ -174,11 +217,12 @@ class HelmholtzSolver:
         self.shape = (int(nx), int(ny))
         self._r = float(a) / h**2
         self._shift = np.ascontiguousarray(-float(a) * _axis_modes(ny, h))
+        self._cp, self._den = _thomas_factors(self.shape[0], self._r, self._shift)
 
     def solve(self, f: NDArray[np.float64]) -> NDArray[np.float64]:
         """``u`` with ``(I - a L) u = f``."""
         c = _to_modes(np.asarray(f, dtype=float))
-        _tridiagonal_x(c, self._r, self._shift)
+        _tridiagonal_x(c, self._r, self._cp, self._den)
         return _from_modes(c)
 
 
