@@ -22,7 +22,10 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from skimage import measure
 
@@ -170,28 +173,41 @@ def refine_contour(poly: NDArray[np.float64], psi: NDArray[np.float64], grid: Gr
         The moved vertices, in the same order.
     """
     grid.check(psi, "psi")
-    poly = np.asarray(poly, dtype=float)
-    u = (poly[:, 0] - grid.x0) / grid.h
-    v = (poly[:, 1] - grid.y0) / grid.h
-    vertical = np.abs(u - np.rint(u)) <= np.abs(v - np.rint(v))  # on a line x = const: y moves
+    poly = np.ascontiguousarray(poly, dtype=float)
     out = poly.copy()
-    for mask, fixed, free, n_free, col in ((vertical, u, v, grid.ny, 1), (~vertical, v, u, grid.nx, 0)):
-        if not mask.any():
-            continue
-        line = np.rint(fixed[mask]).astype(int)
-        k = np.clip(np.floor(free[mask]).astype(int), 1, n_free - 3)
-        nodes = k[:, None] + np.arange(-1, 3)
-        f = psi[line[:, None], nodes] if col == 1 else psi[nodes, line[:, None]]
-        f0, f1, f2, f3 = f.T
+    if len(poly):
+        _refine(poly, np.ascontiguousarray(psi, dtype=float), grid.x0, grid.y0, grid.h, out)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _refine(poly, psi, x0, y0, h, out):  # pragma: no cover - compiled
+    """:func:`refine_contour` vertex by vertex (``error_model="numpy"``: a zero divisor gives inf/nan, which
+    keeps the linear root as the vectorised form did)."""
+    nx, ny = psi.shape
+    for m in range(poly.shape[0]):
+        u = (poly[m, 0] - x0) / h
+        v = (poly[m, 1] - y0) / h
+        vertical = abs(u - np.rint(u)) <= abs(v - np.rint(v))  # on a line x = const: y moves
+        if vertical:
+            fixed, free, n_free = u, v, ny
+        else:
+            fixed, free, n_free = v, u, nx
+        line = int(np.rint(fixed))
+        k = min(max(int(math.floor(free)), 1), n_free - 3)
+        if vertical:
+            f0, f1, f2, f3 = psi[line, k - 1], psi[line, k], psi[line, k + 1], psi[line, k + 2]
+        else:
+            f0, f1, f2, f3 = psi[k - 1, line], psi[k, line], psi[k + 1, line], psi[k + 2, line]
         # the Lagrange cubic through (-1, f0), (0, f1), (1, f2), (2, f3), as c0 + c1 x + c2 x^2 + c3 x^3
         c1 = -f0 / 3.0 - f1 / 2.0 + f2 - f3 / 6.0
         c2 = 0.5 * (f0 + f2) - f1
         c3 = (f3 - f0) / 6.0 + 0.5 * (f1 - f2)
-        x0 = free[mask] - k
-        x = x0.copy()
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for _ in range(3):
-                x = x - (f1 + x * (c1 + x * (c2 + x * c3))) / (c1 + x * (2.0 * c2 + 3.0 * c3 * x))
-        good = np.isfinite(x) & (x >= 0.0) & (x <= 1.0) & (f1 * f2 <= 0.0)
-        out[mask, col] = np.where(good, (grid.x0 if col == 0 else grid.y0) + (k + x) * grid.h, poly[mask, col])
-    return out
+        x = free - k
+        for _ in range(3):
+            x = x - (f1 + x * (c1 + x * (c2 + x * c3))) / (c1 + x * (2.0 * c2 + 3.0 * c3 * x))
+        if np.isfinite(x) and x >= 0.0 and x <= 1.0 and f1 * f2 <= 0.0:
+            if vertical:
+                out[m, 1] = y0 + (k + x) * h
+            else:
+                out[m, 0] = x0 + (k + x) * h
