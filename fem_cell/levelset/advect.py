@@ -17,7 +17,9 @@ over the step):
 
 Grid edge: constant extrapolation, i.e. ghost nodes that copy the edge node
 (``psi_{-1} = psi_0``), so no information enters from outside the grid.
-Kernels are compiled with numba (costs per call: ``benchmarks/bench_levelset.py``, ``docs/levelset.md``).
+Kernels are compiled with numba (costs per call: ``benchmarks/bench_levelset.py``, ``docs/levelset.md``); the
+Godunov kernels with numba's ``error_model="numpy"``: their divisors (``h``, the WENO weights' positive sums)
+are never 0, and without the division-by-zero checks the loops compile tighter (the same values).
 """
 
 from __future__ import annotations
@@ -97,7 +99,7 @@ def _hamiltonian(a, b, c, d, s):  # pragma: no cover - compiled
     return math.sqrt(gx + gy)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _godunov(psi, s, h, out, moving):  # pragma: no cover - compiled
     """out = Godunov |grad psi| upwinded for motion with the sign of s (ENO2 one-sided differences);
     ``moving``: 0 where ``s == 0`` (for the rate ``-s |grad psi|``, which is 0 there anyway)."""
@@ -145,7 +147,7 @@ def _weno5(v1, v2, v3, v4, v5):  # pragma: no cover - compiled
             + a3 * (2.0 * v3 + 5.0 * v4 - v5)) / (6.0 * (a1 + a2 + a3))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _godunov_weno5(psi, s, h, out, moving):  # pragma: no cover - compiled
     """out = Godunov |grad psi| upwinded for motion with the sign of s (WENO5 one-sided differences);
     ``moving`` as in :func:`_godunov`."""
