@@ -7,7 +7,7 @@ import pytest
 
 from fem_cell.scene import load_scene
 from fem_cell.studies import convergence, stability
-from fem_cell.studies.common import contour_distance, fit_extent, lsq_rate, richardson
+from fem_cell.studies.common import WARM_UP, contour_distance, fit_extent, lsq_rate, richardson, warm_up
 
 from conftest import table_bound
 
@@ -45,6 +45,23 @@ def test_fit_extent_covers_path_on_grid_lines():
 
 
 @pytest.mark.fenics
+def test_warm_up_runs_each_distinct_setting_once_coarse_and_short(tmp_path):
+    """Settings that differ only in grid, mesh or CFL share one warm-up run; each run is on the coarse grid
+    for the short time of ``WARM_UP`` (its scene.toml says so)."""
+    import tomllib
+
+    scene = load_scene(None, [])
+    runs = [{"method.name": "fd", "grid.h": 1 / 15}, {"method.name": "fd", "grid.h": 1 / 30},
+            {"method.name": "fd", "grid.h": 1 / 30, "method.fd.reinit_every": 50}]
+    assert warm_up(scene, tmp_path, runs) == 2
+    folders = sorted(tmp_path.glob("warm_up_*"))
+    assert [f.name for f in folders] == ["warm_up_1", "warm_up_2"]
+    for f in folders:
+        saved = tomllib.loads((f / "scene.toml").read_text())
+        assert saved["grid"]["h"] == WARM_UP["grid.h"] and saved["time"]["T"] == WARM_UP["time.T"]
+        assert (f / "summary.json").exists()
+
+
 def test_convergence_quick(tmp_path):
     res = convergence(load_scene(), tmp_path, quick=True)
     assert (tmp_path / "convergence.png").exists() and (tmp_path / "convergence.csv").exists()

@@ -20,6 +20,7 @@ from ..shapes import polygon_perimeter
 __all__ = [
     "Case",
     "run_case",
+    "warm_up",
     "richardson",
     "lsq_rate",
     "contour_distance",
@@ -95,6 +96,27 @@ def run_case(scene: Scene, out_dir: Path, label: str, settings: Mapping[str, Any
     case.wall_s, case.cpu_s = time.perf_counter() - t0, time.process_time() - c0
     log.info("%s: %s in %.2f s %s", label, case.status, case.wall_s, case.values)
     return case
+
+
+#: What a warm-up run changes in each setting: a coarse grid and a few steps.
+WARM_UP = {"grid.h": 0.1, "method.fe.mesh_size": 0.15, "time.T": 0.02}
+
+
+def warm_up(scene: Scene, out_dir: Path, settings_list: list[Mapping[str, Any]]) -> int:
+    """One short, coarse run of every distinct setting in ``settings_list`` (grid, mesh, time step aside).
+
+    The compiled kernels (numba, cached on disk per tree) and the FE forms are built on their first call;
+    with a cold cache that adds some 20 s to whichever timed run comes first. Returns the number of runs.
+    """
+    seen: set[tuple] = set()
+    for settings in settings_list:
+        key = tuple(sorted((k, repr(v)) for k, v in settings.items()
+                           if k not in ("grid.h", "method.fe.mesh_size", "method.fe.cfl")))
+        if key in seen:
+            continue
+        seen.add(key)
+        run_case(scene, out_dir, f"warm_up_{len(seen)}", {**settings, **WARM_UP})
+    return len(seen)
 
 
 def accurate_values(csv_path: Path, method: str) -> dict[str, float]:

@@ -35,7 +35,7 @@ from scipy.integrate import trapezoid  # numpy 2 dropped np.trapz
 
 from ..errors import SceneError
 from ..scene import Scene
-from .common import ACCURATE_COLUMNS, Case, markdown_table, run_case, window_extent, write_rows_csv
+from .common import ACCURATE_COLUMNS, Case, markdown_table, run_case, warm_up, window_extent, write_rows_csv
 from .convergence import Family, _fe_available, families, reference_values, run_families, study_scene
 
 __all__ = ["work_precision", "run_error", "settled_state", "settled_families", "REFERENCES"]
@@ -87,6 +87,7 @@ def work_precision(scene: Scene, out_dir: str | Path, quick: bool = False,
     sized, why = study_scene(scene, quick)
     fe = _fe_available()
     fams = families(quick, fe)
+    warm_up(sized, out / "warm-up", [fam.settings(fam.hs[0]) for fam in fams])
     results = run_families(sized, out, fams)
     ref_name, ref, _, _ = reference_values(results)
     if fe:  # the time step at fixed mesh: CFL numbers around the default
@@ -296,8 +297,10 @@ def _work_precision_traveling(scene: Scene, out: Path, quick: bool) -> dict[str,
     window = window_extent(scene.with_changes(**{"grid.h": 0.2 if not quick else 0.1}), WINDOW_HALF)
     base = scene.with_changes(**{"time.T": T, "grid.extent": window, "grid.follow": True, "output.every": T})
     ref = _traveling_reference(base, out, quick)
+    runs = settled_families(quick)
+    warm_up(base, out / "warm-up", [settings for _, _, _, settings in runs])
     rows = []
-    for family, method, h, settings in settled_families(quick):
+    for family, method, h, settings in runs:
         label = f"{family}_h{1 / h:.0f}_cfl{settings.get('method.fe.cfl', 0):g}".replace(" ", "_").replace(",", "")
         label = label.replace("=", "").replace("/", "-")
         case = run_case(base, out / "runs", label, settings)
