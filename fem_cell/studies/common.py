@@ -106,7 +106,7 @@ def warm_up(scene: Scene, out_dir: Path, settings_list: list[Mapping[str, Any]])
     """One short, coarse run of every distinct setting in ``settings_list`` (grid, mesh, time step aside).
 
     The compiled kernels (numba, cached on disk per tree) and the FE forms are built on their first call;
-    with a cold cache that adds some 20 s to whichever timed run comes first. Returns the number of runs.
+    with a cold cache the first timed run would pay for that compilation. Returns the number of runs.
     """
     seen: set[tuple] = set()
     for settings in settings_list:
