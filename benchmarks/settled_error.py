@@ -25,7 +25,7 @@ import numpy as np
 
 import fem_cell  # noqa: F401  (runtime settings first)
 from fem_cell.scene import load_scene, parse_override
-from fem_cell.studies.common import run_case, window_extent
+from fem_cell.studies.common import run_case, warm_up, window_extent
 
 wp = importlib.import_module("fem_cell.studies.work_precision")
 
@@ -49,6 +49,7 @@ def settled_rows(specs: list[str], out: Path) -> str:
     """The markdown table of the runs of ``specs``."""
     base = _base(load_scene("demos/scenes/circle.toml", []))
     ref = wp._traveling_reference(base, out, quick=False)
+    warm_up(base, out / "warm-up", [_settings(spec) for spec in specs])  # no compilation in the timed runs
     lines = ["| settings | steps | CPU s | area | perimeter | speed | max |", "|---|---|---|---|---|---|---|"]
     for i, spec in enumerate(specs):
         case = run_case(base, out, f"run{i}", _settings(spec))
