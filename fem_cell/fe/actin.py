@@ -381,7 +381,8 @@ class ActinSolver:
             raise RuntimeError("ActinSolver.step: call set_mesh first")
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a positive number, got {dt}")
-        if self.scheme == "bdf2" and self._have_b2 and self.dt_prev:
+        bdf2 = self.scheme == "bdf2" and self._have_b2 and bool(self.dt_prev)
+        if bdf2:
             w = dt / self.dt_prev
             a0, a1, a2 = (1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w)
         else:
@@ -389,16 +390,15 @@ class ActinSolver:
         self.a0.value, self.a1.value, self.a2.value = a0, a1, a2
         self.c_t.value = 1.0 / dt
         if self.ale:
-            w = (a0 * self._geometry() + a1 * self._G1 + (a2 * self._G2 if a2 else 0.0)) / dt
-            wd = self._dof_positions(w)
+            node_velocity = (a0 * self._geometry() + a1 * self._G1 + (a2 * self._G2 if a2 else 0.0)) / dt
+            wd = self._dof_positions(node_velocity)
             self.wx.x.array[:], self.wy.x.array[:] = wd[:, 0], wd[:, 1]
         self.k.value = 0.0
         if guess is not None:
             self.b.x.array[:] = guess
-        elif self.scheme == "bdf2" and self._have_b2 and self.dt_prev:
+        elif bdf2:
             # the levels extrapolated to t + dt: an O(dt^2) start where b^n alone is O(dt), which saves
             # Newton an iteration (b >= 0: the diffusion b grad b degenerates at b = 0)
-            w = dt / self.dt_prev
             np.maximum((1.0 + w) * self.b1.x.array - w * self.b2.x.array, 0.0, out=self.b.x.array)
         else:
             self.b.x.array[:] = self.b1.x.array

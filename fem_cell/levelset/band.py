@@ -199,10 +199,10 @@ class NarrowBand:
         """
         moved = advect_normal(psi[blk.slices], V, self.grid.h, dt, transport)
         if C2 > 0.0:
-            outer = blk.widened(si_margin(dt * C2 / self.grid.h**2), self.grid.shape)
+            outer = self.implicit_block(blk, dt, C2)
             work = psi[outer.slices].copy()
             work[blk.inner(outer)] = moved
-            si = SemiImplicitCurvature(outer.grid(self.grid), dt, C2)
+            si = SemiImplicitCurvature(outer.grid(self.grid), dt, C2, solver=self.solver(outer.shape, dt * C2))
             moved = si.step(work, None)[blk.inner(outer)]
         out = psi.copy()
         out[blk.slices] = moved

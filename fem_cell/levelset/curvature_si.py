@@ -248,9 +248,13 @@ class SemiImplicitCurvature:
         predictor, which makes the stabilisation term O(dt^3) per step
         (second order in time without reinitialisation, 3-10x smaller errors
         with it; see :meth:`step` and ``docs/levelset.md``).
+    solver : HelmholtzSolver, optional
+        The solver of ``(I - dt C2 L) u = f`` on this grid, when the caller keeps one from step to step
+        (:meth:`fem_cell.levelset.band.NarrowBand.solver`); built here otherwise.
     """
 
-    def __init__(self, grid: Grid, dt: float, C2: float, stages: int = 2, scheme: str = "heun"):
+    def __init__(self, grid: Grid, dt: float, C2: float, stages: int = 2, scheme: str = "heun",
+                 solver: HelmholtzSolver | None = None):
         if not dt > 0.0:
             raise ValueError(f"dt must be positive, got {dt!r}")
         if not C2 >= 0.0:
@@ -264,7 +268,9 @@ class SemiImplicitCurvature:
         if scheme not in ("heun", "corrected"):
             raise ValueError(f"scheme must be 'heun' or 'corrected', got {scheme!r}")
         self.scheme = scheme
-        self._solver = HelmholtzSolver(grid.shape, grid.h, self.dt * self.C2)
+        if solver is not None and solver.shape != tuple(grid.shape):
+            raise ValueError(f"solver is for a {solver.shape} grid, not {tuple(grid.shape)}")
+        self._solver = solver if solver is not None else HelmholtzSolver(grid.shape, grid.h, self.dt * self.C2)
 
     def explicit_rhs(self, psi: NDArray[np.float64], V_rest=None, transport: str = "eno2") -> NDArray[np.float64]:
         """``C2 kappa |grad psi| - V_rest |grad psi|`` (central differences / Godunov), the explicit part.
