@@ -25,7 +25,7 @@ import numpy as np
 
 import fem_cell  # noqa: F401  (runtime settings first)
 from fem_cell.scene import load_scene, parse_override
-from fem_cell.studies.common import run_case, warm_up, window_extent
+from fem_cell.studies.common import run_case, warm_up
 
 wp = importlib.import_module("fem_cell.studies.work_precision")
 
@@ -39,15 +39,9 @@ def _settings(spec: str) -> dict:
     return out
 
 
-def _base(scene):
-    window = window_extent(scene.with_changes(**{"grid.h": 0.2}), wp.WINDOW_HALF)
-    return scene.with_changes(**{"time.T": wp.SETTLED_T, "grid.extent": window, "grid.follow": True,
-                                 "output.every": wp.SETTLED_T})
-
-
 def settled_rows(specs: list[str], out: Path) -> str:
     """The markdown table of the runs of ``specs``."""
-    base = _base(load_scene("demos/scenes/circle.toml", []))
+    base = wp.settled_scene(load_scene("demos/scenes/circle.toml", []))
     ref = wp._traveling_reference(base, out, quick=False)
     warm_up(base, out / "warm-up", [_settings(spec) for spec in specs])  # no compilation in the timed runs
     lines = ["| settings | steps | CPU s | area | perimeter | speed | max |", "|---|---|---|---|---|---|---|"]
@@ -70,7 +64,7 @@ def grad_psi_cycle(spec: str) -> str:
     cycles of warm-up)."""
     from fem_cell.fe import make_stepper
 
-    sc = _base(load_scene("demos/scenes/circle.toml", [])).with_changes(**_settings(spec))
+    sc = wp.settled_scene(load_scene("demos/scenes/circle.toml", [])).with_changes(**_settings(spec))
     st = make_stepper(sc)
     dt = st.suggested_dt()
     J = st.opts.reinit_every

@@ -38,7 +38,7 @@ from ..scene import Scene
 from .common import ACCURATE_COLUMNS, Case, markdown_table, run_case, warm_up, window_extent, write_rows_csv
 from .convergence import Family, _fe_available, families, reference_values, run_families, study_scene
 
-__all__ = ["work_precision", "run_error", "settled_state", "settled_families", "REFERENCES"]
+__all__ = ["work_precision", "run_error", "settled_state", "settled_scene", "settled_families", "REFERENCES"]
 
 #: Quantities whose relative errors make the error of a run.
 ERROR_QUANTITIES = ("area", "perimeter", "xc")
@@ -286,6 +286,14 @@ def _traveling_reference(scene: Scene, out: Path, quick: bool) -> dict[str, floa
     return {"area": float(res.area), "perimeter": float(res.perimeter), "speed": float(res.k), "s0": float(res.s0)}
 
 
+def settled_scene(scene: Scene, quick: bool = False) -> Scene:
+    """The scene of the settled-state runs: its shape in the window that follows it, to ``SETTLED_T``
+    (``QUICK_T``), one output at the end."""
+    T = QUICK_T if quick else SETTLED_T
+    window = window_extent(scene.with_changes(**{"grid.h": 0.2 if not quick else 0.1}), WINDOW_HALF)
+    return scene.with_changes(**{"time.T": T, "grid.extent": window, "grid.follow": True, "output.every": T})
+
+
 def _work_precision_traveling(scene: Scene, out: Path, quick: bool) -> dict[str, Any]:
     from ..scene import SCHEMA
 
@@ -294,8 +302,7 @@ def _work_precision_traveling(scene: Scene, out: Path, quick: bool) -> dict[str,
         raise SceneError(f"fem-cell study work-precision: this fem_cell has no {COUPLING_KEY} key")
     out.mkdir(parents=True, exist_ok=True)
     T, t_from = (QUICK_T, QUICK_FROM) if quick else (SETTLED_T, SETTLED_FROM)
-    window = window_extent(scene.with_changes(**{"grid.h": 0.2 if not quick else 0.1}), WINDOW_HALF)
-    base = scene.with_changes(**{"time.T": T, "grid.extent": window, "grid.follow": True, "output.every": T})
+    base = settled_scene(scene, quick)
     ref = _traveling_reference(base, out, quick)
     runs = settled_families(quick)
     warm_up(base, out / "warm-up", [settings for _, _, _, settings in runs])
