@@ -4,13 +4,14 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import fem_cell  # noqa: F401
 from fem_cell.cli import main
 from fem_cell.model import ModelParams
 from fem_cell.traveling.fixedpoint import TravelingSettings, iterate
 from fem_cell.traveling.shooting import solve_shape
-from fem_cell.traveling.stability import MODES_N, MovingFrameProblem, spectrum
+from fem_cell.traveling.stability import MODES_N, MovingFrameProblem, classify, spectrum
 
 from conftest import table_bound
 
@@ -44,6 +45,81 @@ def test_circle_spectrum_is_exact(circle_spectrum):
             else:
                 assert lam.real == pytest.approx(exact, rel=1e-5), (n, par, lam, exact)
     assert sp.stable
+
+
+def _real_basis(v1, v2):
+    """An orthonormal real basis of span(v1, v2) when that span is real (two real eigenvectors, or v, conj v)."""
+    X = np.column_stack([w / np.linalg.norm(w) for w in (v1.real, v1.imag, v2.real, v2.imag)
+                         if np.linalg.norm(w) > 1e-12 * np.linalg.norm(v1)])
+    U, s, _ = np.linalg.svd(X, full_matrices=False)
+    assert s[2:].max(initial=0.0) < 1e-8 * s[0], s  # the span is real
+    return U[:, :2]
+
+
+def _relabelled(pr, values, vectors, pairs, basis):
+    """classify() of the same spectrum with each double eigenvalue's eigenvectors replaced by ``basis(U, lam)``,
+    ``U`` a real orthonormal basis of its eigenspace: ``(values, vectors)`` of the pair."""
+    vals, vecs = values.copy(), vectors.copy()
+    for i, j in pairs:
+        U = _real_basis(vecs[:, i], vecs[:, j])
+        lam = 0.5 * (values[i] + values[j]).real
+        (vals[i], vals[j]), W = basis(U, lam)
+        vecs[:, [i, j]] = W
+    return [(m.label, m.eigenvalue) for m in classify(pr, vals, vecs)]
+
+
+def test_labels_do_not_depend_on_the_eigenbasis(circle_spectrum):
+    """The circle's modes n >= 1 are double eigenvalues (cos and sin; n = 1: the two translations), and which
+    basis of each eigenspace the eigensolver returns is round-off. classify() of the same QZ spectrum with every
+    pair's eigenvectors rotated (random angles), swapped, replaced by the complex pair u1 +- i u2 (eigenvalues
+    lambda +- 1e-12 i, as QZ returns a round-off conjugate pair) or mixed by a random complex matrix gives the
+    same labels and eigenvalues (to the rounding of the pair's mean), one even and one odd mode for each n, real
+    eigenvalues."""
+    p, shape, pr, _ = circle_spectrum
+    R = shape.s0 / math.pi
+    vals, vecs = scipy.linalg.eig(*(lambda A, B: (A, -B))(*pr.matrices()))
+    order = np.argsort(-vals.real)
+    vals, vecs = vals[order], vecs[:, order]
+    pairs = []
+    for n in range(1, 9):
+        i, j = sorted(np.argsort(np.abs(vals + p.C2 * (n * n - 1) / R**2))[:2])
+        pairs.append((i, j))
+    rng = np.random.default_rng(7)
+
+    def rotated(U, lam):
+        t = rng.uniform(0.0, 2.0 * math.pi)
+        return (lam, lam), U @ np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+
+    def swapped(U, lam):
+        return (lam, lam), U[:, ::-1]
+
+    def complex_pair(U, lam):
+        return (lam + 1e-12j, lam - 1e-12j), U @ np.array([[1.0, 1.0], [1j, -1j]])
+
+    def mixed(U, lam):
+        return (lam, lam), U @ (rng.normal(size=(2, 2)) + 1j * rng.normal(size=(2, 2)))
+
+    ref = [(m.label, m.eigenvalue) for m in classify(pr, vals, vecs)]
+    for k, (i, j) in enumerate(pairs, start=1):
+        assert {ref[i][0], ref[j][0]} == {f"{k}e", f"{k}o"}, (k, ref[i], ref[j])
+        assert ref[i][1] == ref[j][1] and ref[i][1].imag == 0.0, (k, ref[i], ref[j])
+    for basis in (rotated, rotated, swapped, complex_pair, mixed, mixed):
+        got = _relabelled(pr, vals, vecs, pairs, basis)
+        assert [g[0] for g in got] == [r[0] for r in ref], basis.__name__
+        assert np.allclose([g[1] for g in got], [r[1] for r in ref], rtol=1e-14, atol=0.0), basis.__name__
+
+
+def test_a_complex_pair_beyond_round_off_is_not_merged(circle_spectrum):
+    """A conjugate pair whose imaginary part is far above round-off (1e-3 lambda) is an oscillatory mode, not a
+    double real eigenvalue: its eigenvalues are reported as they are."""
+    p, shape, pr, _ = circle_spectrum
+    lam = -3.0 * p.C2 / (shape.s0 / math.pi) ** 2
+    th = pr.theta_b
+    vals = np.array([lam * (1 + 1e-3j), lam * (1 - 1e-3j)])
+    vecs = np.column_stack([np.cos(2 * th) + 1j * np.sin(2 * th), np.cos(2 * th) - 1j * np.sin(2 * th)])
+    modes = classify(pr, vals, vecs)
+    assert [m.eigenvalue for m in modes] == list(vals)
+    assert not any(m.degenerate for m in modes) and all(m.n == 2 for m in modes)
 
 
 @pytest.fixture(scope="module")

@@ -325,7 +325,25 @@ class MovingFrameProblem:
 
 @dataclass
 class Mode:
-    """One eigenvalue with the Fourier label of its boundary displacement."""
+    """One eigenvalue with the Fourier label of its boundary displacement.
+
+    Attributes
+    ----------
+    eigenvalue : complex
+    n : int or None
+        Dominant Fourier mode of the normal displacement (``None``: a mode of b alone).
+    parity : str or None
+        ``"even"`` (cos, symmetric about the x-axis) or ``"odd"`` (sin).
+    purity : float
+        Share of mode ``n`` in the displacement's power (for ``n != 1`` without the mode-1 part).
+    shape_weight : float
+        ``|zeta|/R`` against ``|b - b*|/b0``.
+    even_fraction : float
+        Cos share of mode ``n``.
+    degenerate : bool
+        One of a double eigenvalue: labelled from the eigenspace (see :func:`classify`), ``eigenvalue`` the
+        mean of the two.
+    """
 
     eigenvalue: complex
     n: int | None
@@ -333,6 +351,7 @@ class Mode:
     purity: float
     shape_weight: float
     even_fraction: float = math.nan
+    degenerate: bool = False
 
     @property
     def label(self) -> str:
@@ -389,65 +408,179 @@ def _fmt_ev(z: complex) -> str:
     return f"{z.real:.6g} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4g}i"
 
 
+def _rate_scale(problem: MovingFrameProblem) -> float:
+    """``C2/R^2``: the circle's shape modes decay at ``C2 (n^2 - 1)/R^2``, so this is the rate that separates
+    "near zero" from "of the shape modes' size" (a traveling domain has ``C2 > 0``)."""
+    R = problem.L / (2.0 * math.pi)
+    return problem.params.C2 / R**2
+
+
+#: Two eigenvalues of a shape mode are one double eigenvalue when they differ by less than this times
+#: ``max(|lambda|, C2/R^2)``. A double eigenvalue of the discrete problem (the circle's cos/sin pairs and its
+#: two translations) is split only by round-off: the ``zeta`` columns of ``E_u`` are central differences with
+#: step ``1e-6 s0`` of residuals accurate to ~1e-16, so ``E_u`` carries ~1e-10 relative noise (measured
+#: splittings of the circle's pairs 2e-12 .. 3e-10 of ``max(|lambda|, C2/R^2)``, M = 26 .. 101). Round-off of
+#: that size turns the eigenvectors of a pair split by ``d`` within their plane by about ``noise/d``: at
+#: ``d > 1e-7`` by less than ~3e-3, so each eigenvector is the problem's and is labelled by itself; a closer
+#: pair is labelled from its plane. (The traveling domain's cos/sin pairs are split by more, a split that
+#: shrinks with the mesh: measured down to 1.4e-5 at h = 0.08 and 7e-7 at h = 0.04, n = 1 .. 8.)
+DEGENERATE_RTOL = 1e-7
+
+#: A pair of distinct eigenvalues of one mode number that differ by less than this times
+#: ``max(|lambda|, C2/R^2)`` is the cos/sin pair of that mode (see :func:`_split_pairs`).
+PAIR_RTOL = 1e-2
+
+
+def _label(problem: MovingFrameProblem, lam: complex, v: NDArray[np.complex128]) -> Mode:
+    """The :class:`Mode` of one eigenvector (or of any vector of an invariant subspace): the dominant
+    Fourier mode of its boundary displacement ``v[:M]``; invariant under ``v -> c v`` for complex ``c``."""
+    M = problem.M
+    R = problem.L / (2.0 * math.pi)
+    z = v[:M]
+    a, b = problem.fourier(z)
+    pw_e, pw_o = np.abs(a) ** 2, np.abs(b) ** 2
+    total = pw_e.sum() + pw_o.sum()
+    zn = np.sqrt(np.mean(np.abs(z) ** 2)) / R
+    bn = np.sqrt(np.mean(np.abs(v[M:]) ** 2)) / problem.params.b0 if problem.n_int else 0.0
+    weight = zn / max(zn + bn, 1e-300)
+    if total <= 0 or weight < 1e-3:
+        return Mode(complex(lam), None, None, 0.0, float(weight))
+    p1 = pw_e[1] + pw_o[1]
+    if p1 >= 0.95 * total:
+        # mode 1 is the translations: a displacement that is nearly all mode 1
+        ef = pw_e[1] / p1
+        return Mode(complex(lam), 1, "even" if ef >= 0.5 else "odd", float(p1 / total), float(weight), float(ef))
+    # any other mode may carry a mode-1 part of any size: a change of size or shape changes the speed, so it
+    # drifts against the frame (the neutral translation is excited); label it by the rest
+    pn = pw_e + pw_o
+    pn[1] = 0.0
+    nn = int(np.argmax(pn))
+    ef = pw_e[nn] / pn[nn]
+    return Mode(complex(lam), nn, "even" if ef >= 0.5 else "odd", float(pn[nn] / (total - p1)), float(weight),
+                float(ef))
+
+
+def _degenerate_pairs(modes: list[Mode], scale: float, rtol: float) -> list[tuple[int, int]]:
+    """Index pairs ``(i, j)``, ``i < j``, of shape modes of one mode number whose eigenvalues differ by at most
+    ``rtol max(|lambda|, scale)`` (a complex-conjugate pair with a round-off imaginary part included); a run of
+    three or more such eigenvalues is left alone (logged)."""
+    by_n: dict[int, list[int]] = {}
+    for i, m in enumerate(modes):
+        if m.n is not None:
+            by_n.setdefault(m.n, []).append(i)
+    pairs = []
+    for n, idx in by_n.items():
+        idx = sorted(idx, key=lambda i: (modes[i].eigenvalue.real, modes[i].eigenvalue.imag))
+        run = [idx[0]]
+        for i in idx[1:] + [None]:
+            if i is not None:
+                a, b = modes[run[-1]].eigenvalue, modes[i].eigenvalue
+                if abs(a - b) <= rtol * max(abs(a), abs(b), scale):
+                    run.append(i)
+                    continue
+            if len(run) == 2:
+                pairs.append((min(run), max(run)))
+            elif len(run) > 2:
+                log.warning("stability: %d eigenvalues of mode %d within %.1e of each other near %s; labelled one "
+                            "by one", len(run), n, rtol, modes[run[0]].eigenvalue)
+            if i is not None:
+                run = [i]
+    return sorted(pairs)
+
+
+def _label_pair(problem: MovingFrameProblem, lam: complex, n: int, v1: NDArray[np.complex128],
+                v2: NDArray[np.complex128]) -> tuple[Mode, Mode] | None:
+    """``(even, odd)`` modes of the invariant subspace ``span(v1, v2)`` of a double eigenvalue ``lam`` of mode
+    ``n``: its vectors without a ``sin(n theta)`` part and without a ``cos(n theta)`` part.
+
+    Both are defined by the subspace alone, not by the basis ``v1, v2`` the eigensolver returned. When the
+    subspace is real (two real eigenvalues, or a complex-conjugate pair ``v, conj v`` of a real double
+    eigenvalue: ``span(Re v, Im v)``) they are real up to a complex factor. ``None`` when the subspace has no
+    independent cos and sin parts of mode ``n`` (then there is no such split).
+    """
+    W = np.column_stack([v1 / np.linalg.norm(v1), v2 / np.linalg.norm(v2)])
+    a, b = problem.fourier(W[: problem.M])
+    row_cos, row_sin = a[n], b[n]  # the cos-n and sin-n coefficients of the two basis vectors
+    det = row_cos[0] * row_sin[1] - row_cos[1] * row_sin[0]
+    if abs(det) <= 1e-8 * np.linalg.norm(row_cos) * np.linalg.norm(row_sin):
+        return None
+    even = W @ np.array([row_sin[1], -row_sin[0]])  # its sin-n coefficient is row_sin . c = 0
+    odd = W @ np.array([row_cos[1], -row_cos[0]])
+    return _label(problem, lam, even), _label(problem, lam, odd)
+
+
 def classify(problem: MovingFrameProblem, values: NDArray[np.complex128], vectors: NDArray[np.complex128]
              ) -> list[Mode]:
     """Label each eigenpair by the dominant Fourier mode of its boundary displacement.
 
     ``shape_weight`` is ``|zeta|/R`` against ``|b - b*|/b0`` (rms): small for modes of b alone, which get
-    ``n = None``.
+    ``n = None``. The labels do not depend on which basis of an invariant subspace the eigensolver returns:
+
+    * a double eigenvalue of mode ``n`` (two eigenvalues within :data:`DEGENERATE_RTOL`, e.g. the circle's
+      cos/sin pairs and its two translations, which round-off may also return as a complex-conjugate pair) is
+      labelled from its two-dimensional eigenspace (:func:`_label_pair`): the eigenvector without a
+      ``sin(n theta)`` part is the even mode, the one without a ``cos(n theta)`` part the odd one; both get the
+      mean of the two eigenvalues (real for a conjugate pair), the even one at the lower index;
+    * distinct eigenvalues have their own eigenvectors; of a nearly degenerate pair of one mode number the more
+      even one is the even mode (:func:`_split_pairs`).
+
+    Parameters
+    ----------
+    problem : MovingFrameProblem
+    values : ndarray
+        Eigenvalues.
+    vectors : ndarray
+        The eigenvectors, column ``i`` for ``values[i]``.
+
+    Returns
+    -------
+    list of Mode
+        In the order of ``values``.
     """
-    M = problem.M
-    R = problem.L / (2.0 * math.pi)
-    b0 = problem.params.b0
-    out = []
-    for lam, v in zip(values, vectors.T):
-        z = v[:M]
-        a, b = problem.fourier(z)
-        pw_e, pw_o = np.abs(a) ** 2, np.abs(b) ** 2
-        total = pw_e.sum() + pw_o.sum()
-        zn = np.sqrt(np.mean(np.abs(z) ** 2)) / R
-        bn = np.sqrt(np.mean(np.abs(v[M:]) ** 2)) / b0 if problem.n_int else 0.0
-        weight = zn / max(zn + bn, 1e-300)
-        if total <= 0 or weight < 1e-3:
-            out.append(Mode(complex(lam), None, None, 0.0, float(weight)))
+    out = [_label(problem, lam, v) for lam, v in zip(values, vectors.T)]
+    scale = _rate_scale(problem)
+    for i, j in _degenerate_pairs(out, scale, DEGENERATE_RTOL):
+        li, lj = out[i].eigenvalue, out[j].eigenvalue
+        lam = 0.5 * (li + lj)
+        if li.imag * lj.imag <= 0.0:
+            # two real eigenvalues or a conjugate pair: a real double eigenvalue split by round-off
+            lam = complex(lam.real, 0.0)
+        pair = _label_pair(problem, lam, out[i].n, vectors[:, i], vectors[:, j])
+        if pair is None:
+            log.warning("stability: the double eigenvalue %s of mode %d has no cos/sin split; labelled one by one",
+                        lam, out[i].n)
             continue
-        p1 = pw_e[1] + pw_o[1]
-        if p1 >= 0.95 * total:
-            # mode 1 is the translations: a displacement that is nearly all mode 1
-            ef = pw_e[1] / p1
-            out.append(Mode(complex(lam), 1, "even" if ef >= 0.5 else "odd", float(p1 / total), float(weight),
-                            float(ef)))
-            continue
-        # any other mode may carry a mode-1 part of any size: a change of size or shape changes the speed,
-        # so it drifts against the frame (the neutral translation is excited); label it by the rest
-        pn = pw_e + pw_o
-        pn[1] = 0.0
-        nn = int(np.argmax(pn))
-        ef = pw_e[nn] / pn[nn]
-        out.append(Mode(complex(lam), nn, "even" if ef >= 0.5 else "odd", float(pn[nn] / (total - p1)),
-                        float(weight), float(ef)))
-    _split_pairs(out)
+        out[i], out[j] = pair
+        out[i].degenerate = out[j].degenerate = True
+    _split_pairs(out, scale)
     return out
 
 
-def _split_pairs(modes: list[Mode], rel: float = 1e-2) -> None:
+def _split_pairs(modes: list[Mode], scale: float, rel: float = PAIR_RTOL) -> None:
     """Give a near-degenerate pair of the same mode number one even and one odd label.
 
-    On the nearly circular traveling domain the cos and sin modes of each ``n >= 2`` have nearly equal
+    On the nearly circular traveling domain the cos and sin modes of each ``n >= 1`` have nearly equal
     eigenvalues; the mesh is not exactly symmetric about the x-axis, so the computed eigenvectors of such a
-    pair are mixtures of the two parities, and the more even one of the two is the even mode.
+    pair are mixtures of the two parities, and the more even one of the two is the even mode. The eigenvalues
+    are distinct, so each eigenvector (and its even fraction) is the problem's, not the eigensolver's choice.
+    Consecutive modes of one ``n`` (in the order of ``modes``) are paired; "near" is ``|lambda_a - lambda_b| <=
+    rel max(|lambda_a|, scale)``.
     """
     by_n: dict[int, list[Mode]] = {}
     for m in modes:
-        if m.n is not None and m.n >= 2 and m.purity > 0.5:
+        if m.n is not None and m.n >= 1 and m.purity > 0.5:
             by_n.setdefault(m.n, []).append(m)
     for group in by_n.values():
-        if len(group) < 2:
-            continue
-        a, b = group[0], group[1]
-        if a.parity == b.parity and abs(a.eigenvalue - b.eigenvalue) <= rel * abs(a.eigenvalue):
-            even, odd = (a, b) if a.even_fraction >= b.even_fraction else (b, a)
-            even.parity, odd.parity = "even", "odd"
+        k = 0
+        while k + 1 < len(group):
+            a, b = group[k], group[k + 1]
+            if abs(a.eigenvalue - b.eigenvalue) <= rel * max(abs(a.eigenvalue), scale):
+                if a.parity == b.parity:
+                    even, odd = (a, b) if a.even_fraction >= b.even_fraction else (b, a)
+                    even.parity, odd.parity = "even", "odd"
+                k += 2
+            else:
+                k += 1
 
 
 #: Above this size :func:`spectrum` uses shift-invert Arnoldi instead of the dense QZ.
