@@ -109,17 +109,21 @@ def test_labels_do_not_depend_on_the_eigenbasis(circle_spectrum):
         assert np.allclose([g[1] for g in got], [r[1] for r in ref], rtol=1e-14, atol=0.0), basis.__name__
 
 
-def test_a_complex_pair_beyond_round_off_is_not_merged(circle_spectrum):
-    """A conjugate pair whose imaginary part is far above round-off (1e-3 lambda) is an oscillatory mode, not a
-    double real eigenvalue: its eigenvalues are reported as they are."""
+def test_a_complex_pair_keeps_its_eigenvalues(circle_spectrum):
+    """A conjugate pair whose imaginary part is far above round-off (1e-3 lambda: a slow oscillation, not a double
+    real eigenvalue) keeps its two eigenvalues; its eigenvectors v, conj v (here cos 2 theta +- i sin 2 theta)
+    have the same even fraction, so the parities come from its real plane: cos is even, sin odd, the even mode
+    gets the eigenvalue with positive imaginary part, in either order of the input."""
     p, shape, pr, _ = circle_spectrum
     lam = -3.0 * p.C2 / (shape.s0 / math.pi) ** 2
     th = pr.theta_b
-    vals = np.array([lam * (1 + 1e-3j), lam * (1 - 1e-3j)])
+    vals = np.array([lam - 1e-3j * abs(lam), lam + 1e-3j * abs(lam)])
     vecs = np.column_stack([np.cos(2 * th) + 1j * np.sin(2 * th), np.cos(2 * th) - 1j * np.sin(2 * th)])
-    modes = classify(pr, vals, vecs)
-    assert [m.eigenvalue for m in modes] == list(vals)
-    assert not any(m.degenerate for m in modes) and all(m.n == 2 for m in modes)
+    for order in ([0, 1], [1, 0]):
+        modes = classify(pr, vals[order], vecs[:, order])
+        assert [(m.label, m.eigenvalue, m.pairing) for m in modes] == [("2e", vals[1], "conjugate"),
+                                                                        ("2o", vals[0], "conjugate")], order
+        assert [m.even_fraction for m in modes] == pytest.approx([1.0, 0.0], abs=1e-12)
 
 
 @pytest.fixture(scope="module")

@@ -340,9 +340,11 @@ class Mode:
         ``|zeta|/R`` against ``|b - b*|/b0``.
     even_fraction : float
         Cos share of mode ``n``.
-    degenerate : bool
-        One of a double eigenvalue: labelled from the eigenspace (see :func:`classify`), ``eigenvalue`` the
-        mean of the two.
+    pairing : str
+        How the mode got its parity (see :func:`classify`): ``""`` by itself; one of a cos/sin pair:
+        ``"double"`` (a double eigenvalue, labelled from its eigenspace, ``eigenvalue`` the mean of the two),
+        ``"conjugate"`` (a complex-conjugate pair, labelled from its real plane) or ``"split"`` (two real
+        eigenvalues, the more even one is even).
     """
 
     eigenvalue: complex
@@ -351,7 +353,7 @@ class Mode:
     purity: float
     shape_weight: float
     even_fraction: float = math.nan
-    degenerate: bool = False
+    pairing: str = ""
 
     @property
     def label(self) -> str:
@@ -422,12 +424,15 @@ def _rate_scale(problem: MovingFrameProblem) -> float:
 #: splittings of the circle's pairs 2e-12 .. 3e-10 of ``max(|lambda|, C2/R^2)``, M = 26 .. 101). Round-off of
 #: that size turns the eigenvectors of a pair split by ``d`` within their plane by about ``noise/d``: at
 #: ``d > 1e-7`` by less than ~3e-3, so each eigenvector is the problem's and is labelled by itself; a closer
-#: pair is labelled from its plane. (The traveling domain's cos/sin pairs are split by more, a split that
-#: shrinks with the mesh: measured down to 1.4e-5 at h = 0.08 and 7e-7 at h = 0.04, n = 1 .. 8.)
+#: pair is labelled from its plane. (The traveling domain's cos/sin pairs are split by more, by a split that
+#: shrinks with the mesh: measured down to 1.4e-5 at h = 0.08, 7e-7 at h = 0.04 and 2.2e-7 at h = 0.02,
+#: n = 1 .. 8; a pair that falls below 1e-7 on a finer mesh is labelled from its plane, and its mean is then
+#: within 5e-8 of both eigenvalues.)
 DEGENERATE_RTOL = 1e-7
 
-#: A pair of distinct eigenvalues of one mode number that differ by less than this times
-#: ``max(|lambda|, C2/R^2)`` is the cos/sin pair of that mode (see :func:`_split_pairs`).
+#: Two eigenvalues of one mode number that differ by less than this times ``max(|lambda|, C2/R^2)`` are the
+#: cos/sin pair of that mode (see :func:`classify`); the traveling domain's pairs are split by 2e-7 .. 1.3e-4
+#: (h = 0.08 .. 0.02); the next eigenvalue of the same mode number is farther by orders of magnitude (h = 0.08).
 PAIR_RTOL = 1e-2
 
 
@@ -460,43 +465,45 @@ def _label(problem: MovingFrameProblem, lam: complex, v: NDArray[np.complex128])
                 float(ef))
 
 
-def _degenerate_pairs(modes: list[Mode], scale: float, rtol: float) -> list[tuple[int, int]]:
-    """Index pairs ``(i, j)``, ``i < j``, of shape modes of one mode number whose eigenvalues differ by at most
-    ``rtol max(|lambda|, scale)`` (a complex-conjugate pair with a round-off imaginary part included); a run of
-    three or more such eigenvalues is left alone (logged)."""
+def _pairs(modes: list[Mode], scale: float) -> list[tuple[int, int, str]]:
+    """The cos/sin pairs: ``(i, j, kind)``, ``i < j``, for consecutive shape modes of one mode number ``n`` (by
+    eigenvalue) that differ by at most ``PAIR_RTOL max(|lambda|, scale)``; ``kind`` is ``"double"`` within
+    :data:`DEGENERATE_RTOL` (a complex-conjugate pair with a round-off imaginary part included), ``"conjugate"``
+    for a complex-conjugate pair beyond that, ``"split"`` otherwise (two distinct real eigenvalues)."""
     by_n: dict[int, list[int]] = {}
     for i, m in enumerate(modes):
-        if m.n is not None:
+        if m.n is not None and m.n >= 1 and m.purity > 0.5:
             by_n.setdefault(m.n, []).append(i)
     pairs = []
-    for n, idx in by_n.items():
-        idx = sorted(idx, key=lambda i: (modes[i].eigenvalue.real, modes[i].eigenvalue.imag))
-        run = [idx[0]]
-        for i in idx[1:] + [None]:
-            if i is not None:
-                a, b = modes[run[-1]].eigenvalue, modes[i].eigenvalue
-                if abs(a - b) <= rtol * max(abs(a), abs(b), scale):
-                    run.append(i)
-                    continue
-            if len(run) == 2:
-                pairs.append((min(run), max(run)))
-            elif len(run) > 2:
-                log.warning("stability: %d eigenvalues of mode %d within %.1e of each other near %s; labelled one "
-                            "by one", len(run), n, rtol, modes[run[0]].eigenvalue)
-            if i is not None:
-                run = [i]
+    for idx in by_n.values():
+        idx.sort(key=lambda i: (modes[i].eigenvalue.real, modes[i].eigenvalue.imag))
+        k = 0
+        while k + 1 < len(idx):
+            a, b = modes[idx[k]].eigenvalue, modes[idx[k + 1]].eigenvalue
+            s = max(abs(a), abs(b), scale)
+            if abs(a - b) <= PAIR_RTOL * s:
+                if abs(a - b) <= DEGENERATE_RTOL * s:
+                    kind = "double"
+                elif a.imag * b.imag < 0 and abs(a - b.conjugate()) <= DEGENERATE_RTOL * s:
+                    kind = "conjugate"
+                else:
+                    kind = "split"
+                pairs.append((min(idx[k], idx[k + 1]), max(idx[k], idx[k + 1]), kind))
+                k += 2
+            else:
+                k += 1
     return sorted(pairs)
 
 
-def _label_pair(problem: MovingFrameProblem, lam: complex, n: int, v1: NDArray[np.complex128],
-                v2: NDArray[np.complex128]) -> tuple[Mode, Mode] | None:
-    """``(even, odd)`` modes of the invariant subspace ``span(v1, v2)`` of a double eigenvalue ``lam`` of mode
-    ``n``: its vectors without a ``sin(n theta)`` part and without a ``cos(n theta)`` part.
+def _label_pair(problem: MovingFrameProblem, n: int, lam_even: complex, lam_odd: complex,
+                v1: NDArray[np.complex128], v2: NDArray[np.complex128]) -> tuple[Mode, Mode] | None:
+    """``(even, odd)`` modes of the invariant subspace ``span(v1, v2)`` of a pair of mode ``n``: its vectors
+    without a ``sin(n theta)`` part and without a ``cos(n theta)`` part.
 
     Both are defined by the subspace alone, not by the basis ``v1, v2`` the eigensolver returned. When the
-    subspace is real (two real eigenvalues, or a complex-conjugate pair ``v, conj v`` of a real double
-    eigenvalue: ``span(Re v, Im v)``) they are real up to a complex factor. ``None`` when the subspace has no
-    independent cos and sin parts of mode ``n`` (then there is no such split).
+    subspace is real (two real eigenvalues, or a complex-conjugate pair ``v, conj v``: ``span(Re v, Im v)``)
+    they are real up to a complex factor. ``None`` when the subspace has no independent cos and sin parts of
+    mode ``n``, or when one of the two is not mainly mode ``n``.
     """
     W = np.column_stack([v1 / np.linalg.norm(v1), v2 / np.linalg.norm(v2)])
     a, b = problem.fourier(W[: problem.M])
@@ -504,9 +511,11 @@ def _label_pair(problem: MovingFrameProblem, lam: complex, n: int, v1: NDArray[n
     det = row_cos[0] * row_sin[1] - row_cos[1] * row_sin[0]
     if abs(det) <= 1e-8 * np.linalg.norm(row_cos) * np.linalg.norm(row_sin):
         return None
-    even = W @ np.array([row_sin[1], -row_sin[0]])  # its sin-n coefficient is row_sin . c = 0
-    odd = W @ np.array([row_cos[1], -row_cos[0]])
-    return _label(problem, lam, even), _label(problem, lam, odd)
+    even = _label(problem, lam_even, W @ np.array([row_sin[1], -row_sin[0]]))  # row_sin . c = 0
+    odd = _label(problem, lam_odd, W @ np.array([row_cos[1], -row_cos[0]]))
+    if (even.n, even.parity, odd.n, odd.parity) != (n, "even", n, "odd"):
+        return None
+    return even, odd
 
 
 def classify(problem: MovingFrameProblem, values: NDArray[np.complex128], vectors: NDArray[np.complex128]
@@ -514,15 +523,20 @@ def classify(problem: MovingFrameProblem, values: NDArray[np.complex128], vector
     """Label each eigenpair by the dominant Fourier mode of its boundary displacement.
 
     ``shape_weight`` is ``|zeta|/R`` against ``|b - b*|/b0`` (rms): small for modes of b alone, which get
-    ``n = None``. The labels do not depend on which basis of an invariant subspace the eigensolver returns:
+    ``n = None``. On the nearly circular traveling domain the cos and sin modes of each ``n >= 1`` come in
+    pairs of nearly equal eigenvalues (:func:`_pairs`), and the mesh is not exactly symmetric about the x-axis,
+    so their eigenvectors mix the two parities. Each pair gets one even and one odd label, in a way that does
+    not depend on which basis of an invariant subspace the eigensolver returns:
 
-    * a double eigenvalue of mode ``n`` (two eigenvalues within :data:`DEGENERATE_RTOL`, e.g. the circle's
-      cos/sin pairs and its two translations, which round-off may also return as a complex-conjugate pair) is
-      labelled from its two-dimensional eigenspace (:func:`_label_pair`): the eigenvector without a
-      ``sin(n theta)`` part is the even mode, the one without a ``cos(n theta)`` part the odd one; both get the
-      mean of the two eigenvalues (real for a conjugate pair), the even one at the lower index;
-    * distinct eigenvalues have their own eigenvectors; of a nearly degenerate pair of one mode number the more
-      even one is the even mode (:func:`_split_pairs`).
+    * ``"double"``: a double eigenvalue (the circle's pairs and its two translations; round-off may return it
+      as two close real eigenvalues in any basis of the eigenspace or as a complex-conjugate pair): labelled
+      from its eigenspace (:func:`_label_pair`): the eigenvector without a ``sin(n theta)`` part is the even
+      mode, the one without a ``cos(n theta)`` part the odd one; both get the mean of the two eigenvalues (real
+      unless both have an imaginary part of one sign), the even one at the lower index;
+    * ``"conjugate"``: a complex-conjugate pair: its two eigenvectors have the same even fraction, so the pair
+      is labelled from its real plane as a double one, and keeps its eigenvalues (the even mode the one with
+      positive imaginary part);
+    * ``"split"``: distinct real eigenvalues have their own eigenvectors: the more even one is the even mode.
 
     Parameters
     ----------
@@ -535,52 +549,32 @@ def classify(problem: MovingFrameProblem, values: NDArray[np.complex128], vector
     Returns
     -------
     list of Mode
-        In the order of ``values``.
+        In the order of ``values`` (a ``"double"`` or ``"conjugate"`` pair: even first).
     """
     out = [_label(problem, lam, v) for lam, v in zip(values, vectors.T)]
-    scale = _rate_scale(problem)
-    for i, j in _degenerate_pairs(out, scale, DEGENERATE_RTOL):
-        li, lj = out[i].eigenvalue, out[j].eigenvalue
-        lam = 0.5 * (li + lj)
-        if li.imag * lj.imag <= 0.0:
-            # two real eigenvalues or a conjugate pair: a real double eigenvalue split by round-off
-            lam = complex(lam.real, 0.0)
-        pair = _label_pair(problem, lam, out[i].n, vectors[:, i], vectors[:, j])
-        if pair is None:
-            log.warning("stability: the double eigenvalue %s of mode %d has no cos/sin split; labelled one by one",
-                        lam, out[i].n)
-            continue
-        out[i], out[j] = pair
-        out[i].degenerate = out[j].degenerate = True
-    _split_pairs(out, scale)
-    return out
-
-
-def _split_pairs(modes: list[Mode], scale: float, rel: float = PAIR_RTOL) -> None:
-    """Give a near-degenerate pair of the same mode number one even and one odd label.
-
-    On the nearly circular traveling domain the cos and sin modes of each ``n >= 1`` have nearly equal
-    eigenvalues; the mesh is not exactly symmetric about the x-axis, so the computed eigenvectors of such a
-    pair are mixtures of the two parities, and the more even one of the two is the even mode. The eigenvalues
-    are distinct, so each eigenvector (and its even fraction) is the problem's, not the eigensolver's choice.
-    Consecutive modes of one ``n`` (in the order of ``modes``) are paired; "near" is ``|lambda_a - lambda_b| <=
-    rel max(|lambda_a|, scale)``.
-    """
-    by_n: dict[int, list[Mode]] = {}
-    for m in modes:
-        if m.n is not None and m.n >= 1 and m.purity > 0.5:
-            by_n.setdefault(m.n, []).append(m)
-    for group in by_n.values():
-        k = 0
-        while k + 1 < len(group):
-            a, b = group[k], group[k + 1]
-            if abs(a.eigenvalue - b.eigenvalue) <= rel * max(abs(a.eigenvalue), scale):
-                if a.parity == b.parity:
-                    even, odd = (a, b) if a.even_fraction >= b.even_fraction else (b, a)
-                    even.parity, odd.parity = "even", "odd"
-                k += 2
+    for i, j, kind in _pairs(out, _rate_scale(problem)):
+        a, b = out[i], out[j]
+        if kind in ("double", "conjugate"):
+            if kind == "double":
+                lam = 0.5 * (a.eigenvalue + b.eigenvalue)
+                if a.eigenvalue.imag * b.eigenvalue.imag <= 0.0:
+                    # two real eigenvalues or a conjugate pair: a real double eigenvalue split by round-off
+                    lam = complex(lam.real, 0.0)
+                lams = (lam, lam)
             else:
-                k += 1
+                lams = (a.eigenvalue, b.eigenvalue) if a.eigenvalue.imag > 0 else (b.eigenvalue, a.eigenvalue)
+            pair = _label_pair(problem, a.n, *lams, vectors[:, i], vectors[:, j])
+            if pair is not None:
+                out[i], out[j] = pair
+                out[i].pairing = out[j].pairing = kind
+                continue
+            log.info("stability: the pair %s, %s of mode %d has no cos/sin split in its plane; labelled by its "
+                     "eigenvectors", a.eigenvalue, b.eigenvalue, a.n)
+        a.pairing = b.pairing = "split"
+        if a.parity == b.parity:
+            even, odd = (a, b) if a.even_fraction >= b.even_fraction else (b, a)
+            even.parity, odd.parity = "even", "odd"
+    return out
 
 
 #: Above this size :func:`spectrum` uses shift-invert Arnoldi instead of the dense QZ.
@@ -685,10 +679,10 @@ def write_spectrum(out_dir, sp: Spectrum, extra: dict | None = None) -> dict[str
     out.mkdir(parents=True, exist_ok=True)
     with (out / "stability.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["re", "im", "mode", "n", "parity", "purity", "shape_weight"])
+        w.writerow(["re", "im", "mode", "n", "parity", "purity", "shape_weight", "pairing"])
         for m in sp.modes:
             w.writerow([repr(float(m.eigenvalue.real)), repr(float(m.eigenvalue.imag)), m.label, "" if m.n is None else m.n,
-                        m.parity or "", f"{m.purity:.4f}", f"{m.shape_weight:.4g}"])
+                        m.parity or "", f"{m.purity:.4f}", f"{m.shape_weight:.4g}", m.pairing])
     summary = {
         "stable": sp.stable,
         "translations": [{"mode": m.label, "re": m.eigenvalue.real, "im": m.eigenvalue.imag} for m in sp.translations],
