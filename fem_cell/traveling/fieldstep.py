@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
 
 from ..fe import dolfinx_compat as compat
 from ..fe.actin import ActinSolver, NewtonInfo
@@ -46,6 +45,7 @@ from ..fe.exact import circle
 from ..model import ModelParams
 from ..scene import SCHEMA
 from ..fe.meshing import CellMesh, ResampledBoundary, mesh_polygon, resample_polygon
+from ..fe.spline import PeriodicSpline
 from .shooting import TravelingShape
 
 __all__ = ["MESHERS", "arclength_boundary", "DiskMap", "FieldSolver", "FieldResult", "fe_boundary_flux",
@@ -71,9 +71,7 @@ def arclength_boundary(shape: TravelingShape, size: float, segments: int | None 
     pts = shape.polygon
     length = 2.0 * shape.s0
     s = np.linspace(0.0, length, len(pts) + 1)
-    # scipy's spline, not the stepper's compiled twin: the stability spectrum classifies the circle's exactly
-    # degenerate mode pairs by parity, and which basis of such a pair QZ returns hangs on round-off
-    spline = CubicSpline(s, np.vstack([pts, pts[:1]]), bc_type="periodic")
+    spline = PeriodicSpline.interpolate(s, np.vstack([pts, pts[:1]]))
     m = segments if segments is not None else max(12, int(math.ceil(length / size)))
     st = np.linspace(0.0, length, 2 * m + 1)[:-1]
     samples = spline(st)
