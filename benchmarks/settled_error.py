@@ -11,6 +11,7 @@ Run::
     .venv/bin/python benchmarks/settled_error.py --out /tmp/settled "" "method.fe.reinit_every=20" \\
         "grid.h=1/45,method.fe.mesh_size=0.05,method.fe.reinit_area=contour"
     .venv/bin/python benchmarks/settled_error.py --grad-psi ""
+    .venv/bin/python benchmarks/settled_error.py --band 8 ""     # the defaults with an 8-cell band
 """
 
 from __future__ import annotations
@@ -59,6 +60,13 @@ def settled_rows(specs: list[str], out: Path) -> str:
     return "\n".join(lines)
 
 
+def set_band(cells: float) -> None:
+    """Run with the band ``|psi| < cells h`` instead of the code's (the module constant, where it is read)."""
+    from fem_cell.fe import motion, stepper
+
+    motion.REINIT_BAND = stepper.REINIT_BAND = float(cells)
+
+
 def grad_psi_cycle(spec: str) -> str:
     """Mean ``|grad psi|`` near the contour after each step of two reinitialisation cycles (after two
     cycles of warm-up)."""
@@ -83,7 +91,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("specs", nargs="+", help='comma-separated scene overrides per run ("" = the defaults)')
     ap.add_argument("--out", type=Path, default=None, help="run folder (default: a temporary one)")
     ap.add_argument("--grad-psi", action="store_true", help="|grad psi| over two reinitialisation cycles")
+    ap.add_argument("--band", type=float, default=None,
+                    help="the level set's band half-width in cells for every run (fem_cell.fe.motion.REINIT_BAND, "
+                         "a constant of the method, not a scene key; default: the code's)")
     args = ap.parse_args(argv)
+    if args.band is not None:
+        if not args.band >= 6:
+            ap.error(f"--band must be at least 6 cells (the WENO5 stencils and the extension's dilation), "
+                     f"got {args.band}")
+        set_band(args.band)
     if args.grad_psi:
         print(grad_psi_cycle(args.specs[0]))
         return
