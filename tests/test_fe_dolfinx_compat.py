@@ -95,7 +95,10 @@ def test_mesh_from_arrays_two_triangles():
     assert msh.topology.index_map(2).size_local == 2
     assert len(compat.exterior_facets(msh)) == 4
     assert msh.comm.size == 1
-    assert sorted(compat.geometry_dofmap(msh).ravel().tolist()) == [0, 0, 1, 2, 2, 3]
+    # each cell is one of the input triangles (as a set of corner points: DOLFINx may renumber the nodes and
+    # reorder the cells, so compare coordinates, not indices)
+    got = {frozenset(map(tuple, msh.geometry.x[c, :2])) for c in compat.geometry_dofmap(msh)}
+    assert got == {frozenset(map(tuple, x[c])) for c in cells}
 
 
 @pytest.mark.parametrize("degree", [1, 2])
@@ -178,5 +181,24 @@ def test_vtk_mesh(order, meshes_dir):
 
 
 def test_gmsh_perm():
+    """gmsh numbers a 6-node triangle's edge nodes by the edges 0-1, 1-2, 2-0; DOLFINx (basix) numbers edge i as
+    the one opposite vertex i, so node 3 is gmsh's 4 (edge 1-2), 4 is 5 (edge 2-0), 5 is 3 (edge 0-1)."""
     assert list(compat.gmsh_triangle_perm(3)) == [0, 1, 2]
-    assert sorted(compat.gmsh_triangle_perm(6)) == list(range(6))
+    assert list(compat.gmsh_triangle_perm(6)) == [0, 1, 2, 4, 5, 3]
+
+
+def test_gmsh_perm_places_the_curved_edge():
+    """A quadratic triangle in gmsh's node order, its edge 1-2 bulged outward by d at its middle node, the
+    others straight, built through the permutation: the mesh's area is the straight triangle's plus the
+    quadratic arc's segment (2/3) L d; a wrong permutation curves another edge or folds the cell."""
+    import math
+
+    d = 0.1
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    mid = 0.5 * (corners + np.roll(corners, -1, axis=0))  # gmsh's edge nodes: edges 0-1, 1-2, 2-0
+    mid[1] += d * np.array([1.0, 1.0]) / math.sqrt(2.0)  # edge 1-2, outward
+    x = np.vstack([corners, mid])
+    cells = np.arange(6)[None, :][:, compat.gmsh_triangle_perm(6)]
+    msh = compat.mesh_from_arrays(cells, x, degree=2)
+    area = fem.assemble_scalar(compat.form(fem.Constant(msh, compat.PETSc.ScalarType(1.0)) * ufl.dx(domain=msh)))
+    assert area == pytest.approx(0.5 + 2.0 / 3.0 * math.sqrt(2.0) * d, rel=1e-12)
