@@ -205,9 +205,26 @@ def test_cli_stability(tmp_path, capsys):
                "--out", str(out)])
     assert rc == 0
     text = capsys.readouterr().out
-    assert "| 2 |" in text and "stable" in text
     for name in ("stability.csv", "stability.json", "spectrum.png"):
         assert (out / name).is_file()
+    import csv
+    import json
+
+    summary = json.loads((out / "stability.json").read_text())
+    # the verdict printed is the one written ("stable" alone would also match "unstable")
+    assert summary["stable"] is True and f"; stable -> {out}/stability.csv" in text, text
+    # and it is the written spectrum's: every eigenvalue but the two translations has a negative real part
+    with (out / "stability.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    trans = {complex(t["re"], t["im"]) for t in summary["translations"]}
+    assert len(trans) == 2 and len(rows) == summary["size"], (summary["translations"], len(rows))
+    rest = [float(r["re"]) for r in rows if complex(float(r["re"]), float(r["im"])) not in trans]
+    assert len(rest) == len(rows) - 2 and max(rest) < 0, max(rest)
+    # the printed table's mode-2 row is the written leading pair (6 significant digits)
+    row = next(line for line in text.splitlines() if line.startswith("| 2 |"))
+    printed = [float(v) for v in row.strip("|").split("|")[1:]]
+    written = [summary["leading"][k]["re"] for k in ("2e", "2o")]
+    assert printed == pytest.approx(written, rel=1e-5) and max(written) < -10, (printed, written)
     assert main(["traveling", "--stability", "--stability-edges", "5", "--set", "traveling.mesh_size=0.08",
                  "--set", "traveling.n=400", "--set", "output.fields=false", "--set", "output.plots=false",
                  "--out", str(out)]) == 2
