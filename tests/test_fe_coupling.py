@@ -125,5 +125,12 @@ def test_second_order_step_with_b_runs_and_resumes(tmp_path):
     st.save_state(tmp_path / "ck.npz")
     st2 = load_stepper(sc, tmp_path / "ck.npz")
     assert np.array_equal(st2._flux_start.values.points, st._flux_start.values.points)
+    np.testing.assert_array_equal(st2._flux_start.values.values, st._flux_start.values.values)
+    # the resumed step is the uninterrupted run's next step (the kept flux starts it; gmsh is deterministic)
+    st.advance(dt)
     st2.advance(dt)
-    assert st2.t > st.t and np.isfinite(st2.diagnostics()["area"])
+    assert st2.t == st.t and st2.steps == st.steps
+    np.testing.assert_allclose(st2.psi, st.psi, rtol=0, atol=1e-13)
+    d, d2 = st.diagnostics(), st2.diagnostics()
+    for key in ("area", "perimeter", "xc", "mass", "flux_integral"):
+        assert d2[key] == pytest.approx(d[key], rel=1e-12, abs=1e-14), (key, d2[key], d[key])
