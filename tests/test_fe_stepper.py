@@ -324,6 +324,10 @@ def test_options_run_and_agree(name, short_run):
     for key, value in diff.items():
         bound = table_bound(OPTIONS_HS, OPTIONS_TABLE[name][key], 1 / 30)
         assert value < bound, f"{name}, {key}: {value:.3e} >= {bound:.3e}"
+    # and the option took effect: an option the stepper ignored gives the default run, differences 0; every
+    # difference of the table is >= its column's smallest entry, so a tenth of that is far below a real effect
+    moved = {key: value / min(OPTIONS_TABLE[name][key]) for key, value in diff.items()}
+    assert max(moved.values()) > 0.1, f"{name}: the run equals the default run ({diff})"
 
 
 def _contour_measures(stepper):
