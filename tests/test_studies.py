@@ -62,21 +62,32 @@ def test_warm_up_runs_each_distinct_setting_once_coarse_and_short(tmp_path):
         assert (f / "summary.json").exists()
 
 
+#: ``pytest tests/test_studies.py -k convergence_quick -s``: the quick study's FD errors against its FE P1
+#: reference at h = 1/10, 1/20, 1/40 (T = 0.01; the area moved by 0.0204 from the initial circle, xc by 0.0257).
+QUICK_HS = (1 / 10, 1 / 20, 1 / 40)
+QUICK_FD = {"area": (4.016e-03, 1.372e-03, 8.045e-04), "xc": (4.861e-05, 9.833e-05, 1.098e-04)}
+
+
 def test_convergence_quick(tmp_path):
     res = convergence(load_scene(), tmp_path, quick=True)
     assert (tmp_path / "convergence.png").exists() and (tmp_path / "convergence.csv").exists()
     fams = {r["family"] for r in res["rows"]}
     assert fams == {"FD", "FE P1"} and all(r["status"] == "ok" for r in res["rows"])  # no family dropped out
     assert len(res["rows"]) == 6  # three levels each
-    # the finest level of the other family is close to the reference (T = 0.01: the boundary moved ~0.03), and
-    # so is the reference family's own finest run (its error is NaN by design where its levels were not
-    # monotone, so it is compared directly); the full-size orders are in docs/validation.md
-    ref_fam = res["reference_family"]
-    assert ref_fam in fams
-    for fam in fams:
-        finest = [r for r in res["rows"] if r["family"] == fam][-1]
-        err = finest["err_area"] if fam != ref_fam else abs(finest["area"] - res["reference"]["area"])
-        assert err < 0.01 * finest["area"], finest
+    assert res["reference_family"] == "FE P1"
+    # FD against the FE reference, two independent methods: the finest FD level within the fitted model of the
+    # measured table QUICK_FD, a bound ten times below the motion itself (so neither method standing still,
+    # nor moving the boundary a tenth too far or too little, passes); the full-size orders: docs/validation.md
+    from fem_cell.shapes import polygon_area, polygon_centroid
+
+    scene = load_scene()
+    start = {"area": polygon_area(scene.polygon), "xc": polygon_centroid(scene.polygon)[0]}
+    fd = [r for r in res["rows"] if r["family"] == "FD"]
+    print({q: [f"{r[f'err_{q}']:.3e}" for r in fd] for q in QUICK_FD})
+    for q, col in QUICK_FD.items():
+        moved = abs(res["reference"][q] - start[q])
+        bound = table_bound(QUICK_HS, col, QUICK_HS[-1])
+        assert bound < 0.1 * moved and fd[-1][f"err_{q}"] < bound, (q, fd[-1][f"err_{q}"], bound, moved)
 
 
 def test_stability_quick_classifies_ftcs_by_its_limit(tmp_path):
