@@ -30,6 +30,8 @@ from fem_cell.levelset import (
 from fem_cell.levelset.exact import circle_distance, ellipse_curvature_field, ellipse_distance
 from fem_cell.shapes import polygon_centroid, shape_polygon
 
+from conftest import table_bound
+
 # An ellipse off the grid's symmetry lines, so that no error cancels by symmetry.
 CENTER = (0.0137, -0.0071)
 A, B = 0.4, 0.7
@@ -174,25 +176,42 @@ def test_normal_angle_range_and_values():
     assert np.all(err <= 1.02 * bound), (err / bound).max()
 
 
+#: docs/levelset.md ("Geometry"), ``python tests/test_levelset_geometry.py``: the errors at TABLE_HS. The finest
+#: level of each test below is bounded by the fitted model of its row (``conftest.table_bound``).
+TABLE_HS = (*HS, 0.00625)
+TABLE = {
+    "normal": (1.99e-01, 2.06e-02, 3.30e-03, 6.30e-04, 1.43e-04),
+    "curvature formula": (5.46e+00, 4.02e-01, 4.19e-02, 7.40e-03, 1.63e-03),
+    "curvature div_n": (9.68e+00, 1.10e+00, 1.53e-01, 2.92e-02, 6.51e-03),
+    "area subcell": (5.37e-03, 1.29e-03, 3.30e-04, 8.21e-05, 2.04e-05),
+    "perimeter contour": (9.71e-03, 2.37e-03, 5.89e-04, 1.48e-04, 3.69e-05),
+    "perimeter delta": (2.47e-02, 4.89e-03, 1.82e-03, 8.09e-04, 1.76e-04),
+    "perimeter div n (paper)": (2.08e-02, 4.96e-03, 1.23e-03, 3.05e-04, 7.63e-05),
+    "centroid area": (8.12e-05, 5.37e-07, 2.85e-06, 6.33e-07, 7.77e-08),
+    "centroid psi-weighted (paper)": (9.81e-04, 1.78e-04, 2.44e-05, 3.88e-06, 1.12e-06),
+}
+
+
 @pytest.mark.parametrize(
-    "name, fn, expected, finest",
+    "name, fn, expected",
     [
-        ("normal", err_normal, 2.0, 2e-3),
-        ("curvature formula", lambda h: err_curvature(h, "formula"), 2.0, 0.05),
-        ("curvature div_n", lambda h: err_curvature(h, "div_n"), 2.0, 0.15),
-        ("area subcell", lambda h: err_area(h, area_subcell), 2.0, 1e-4),
-        ("perimeter contour", lambda h: err_perimeter(h, perimeter_contour), 2.0, 2e-4),
-        ("perimeter delta", lambda h: err_perimeter(h, perimeter_delta), 1.7, 1.5e-3),
-        ("perimeter div n (paper)", lambda h: err_perimeter(h, perimeter_div_n), 2.0, 6e-4),
-        ("centroid area", lambda h: err_centroid(h, centroid_area), 2.0, 1e-5),
-        ("centroid psi-weighted (paper)", lambda h: err_centroid(h, centroid_psi_weighted), 2.0, 1e-4),
+        ("normal", err_normal, 2.0),
+        ("curvature formula", lambda h: err_curvature(h, "formula"), 2.0),
+        ("curvature div_n", lambda h: err_curvature(h, "div_n"), 2.0),
+        ("area subcell", lambda h: err_area(h, area_subcell), 2.0),
+        ("perimeter contour", lambda h: err_perimeter(h, perimeter_contour), 2.0),
+        ("perimeter delta", lambda h: err_perimeter(h, perimeter_delta), 1.7),
+        ("perimeter div n (paper)", lambda h: err_perimeter(h, perimeter_div_n), 2.0),
+        ("centroid area", lambda h: err_centroid(h, centroid_area), 2.0),
+        ("centroid psi-weighted (paper)", lambda h: err_centroid(h, centroid_psi_weighted), 2.0),
     ],
 )
-def test_geometry_convergence(name, fn, expected, finest):
+def test_geometry_convergence(name, fn, expected):
     errs = [fn(h) for h in HS]
     rate = observed_rate(HS, errs)
     assert rate >= expected - 0.2, f"{name}: observed rate {rate:.2f} < {expected} - 0.2; errors {errs}"
-    assert errs[-1] < finest, f"{name}: finest error {errs[-1]:.3e} >= {finest:.1e} (rate {rate:.2f})"
+    finest = table_bound(TABLE_HS, TABLE[name], HS[-1])
+    assert errs[-1] < finest, f"{name}: finest error {errs[-1]:.3e} >= {finest:.3e} (rate {rate:.2f})"
 
 
 def test_area_vertex_count_first_order():
