@@ -52,7 +52,8 @@ def test_flux_free_circle_first_order_in_dt():
 def test_moving_disk_order_in_dt(scheme, order, meshes_dir):
     """The exact shrinking disk, P2 on curved meshes of size 0.05 built on R(t_{n+1}) every step (the b solve
     of the second-order coupling: BDF2 on the geometry at the new time level), dt = 0.2/4 ... 0.2/32.
-    Measured rates in dt (meshes of meshes/disk.geo): BDF2 b 2.06, flux integral 2.12; BDF1 0.95 and 0.90."""
+    Measured rates in dt (meshes of meshes/disk.geo; docs/fe_solver.md, ``python -m fem_cell.fe.verify --time``):
+    BDF2 b 2.06, flux integral 2.14; BDF1 0.95 and 0.90."""
     rows = [moving_disk_errors(0.05, n, 2, 2, scheme, geo=meshes_dir / "disk.geo") for n in DISK_NSTEPS]
     dts = [0.2 / n for n in DISK_NSTEPS]
     for field in ("b_l2", "flux_int"):
