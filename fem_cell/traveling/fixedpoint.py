@@ -155,8 +155,9 @@ class TravelingResult:
     history : list of dict
         One record per iteration.
     converged : bool
-        Fixed-point mode: tolerance reached. Paper mode: ``True`` after the
-        fixed number of iterations.
+        Whether the last iteration met the tolerance (residual, and the changes
+        of s0 and k): fixed-point mode stops there; paper mode runs its fixed
+        number of iterations and reports the same test on the last one.
     settings : TravelingSettings
     params : ModelParams
     mesh_size : float
