@@ -14,6 +14,8 @@ from fem_cell.traveling import continuation as cont
 from fem_cell.traveling.continuation import (BranchPoint, CosineMap, newton_fixed_point, params_at, parse_range)
 from fem_cell.traveling.fixedpoint import TravelingSettings, iterate
 
+from conftest import table_bound
+
 PARAMS = ModelParams()
 #: A coarse mesh: each evaluation of T_h costs ~0.1 s (the shooting dominates). L/h = 40.01 at beta = 5: the
 #: number of boundary edges is then 40 for Picard (round(L/h) with hysteresis) and Newton (round(L/h)) alike.
@@ -160,10 +162,19 @@ def test_branch_outputs_and_end(branch_run, picard_and_newton, capsys):
     assert not summary["complete"] and "no solution beyond beta = 5.2" in summary["reason"]
 
 
+#: docs/traveling.md ("Mesh convergence"), ``python -m fem_cell.traveling.convergence --degree 1`` and
+#: ``--degree 2``: |P1 fixed point at h - the P2 curved one| (P2's converged digits: s0 1.24434497,
+#: k 3.73941997, area 0.49286924, to 1e-9 from h = 0.04 on) at h = 0.04 ... 0.005, n = 2000.
+P1_HS = (0.04, 0.02, 0.01, 0.005)
+P1_ERRORS = {"s0": (7.630e-05, 1.907e-05, 4.73e-06, 1.18e-06), "k": (4.1308e-04, 1.0329e-04, 2.561e-05, 6.40e-06),
+             "area": (6.045e-05, 1.512e-05, 3.75e-06, 9.4e-07)}
+
+
 @pytest.mark.slow
 def test_newton_equals_picard_at_the_default_mesh():
     """At the default settings (n = 2000, m = 210, P1): Newton from a few Picard steps against a fresh Picard
-    solve (docs/traveling.md: s0 = 1.24434578, k = 3.73941556 at this mesh)."""
+    solve, and both against an independent discretisation, the P2 curved fixed point at mesh 0.04 (within 1e-8
+    of its mesh limit): within P1's measured mesh error at this h, the fitted model of :data:`P1_ERRORS`."""
     st = TravelingSettings(mode="fixed-point", tol=1e-11)
     pic = iterate(PARAMS, st)
     tmap = CosineMap(PARAMS, st)
@@ -171,4 +182,8 @@ def test_newton_equals_picard_at_the_default_mesh():
     assert new.converged, new.residuals
     for key in ("s0", "k", "area"):
         assert getattr(new.shape, key) == pytest.approx(getattr(pic.shape, key), rel=1e-9), key
-    assert new.shape.s0 == pytest.approx(1.24435, abs=5e-6) and new.shape.k == pytest.approx(3.73942, abs=5e-6)
+    p2 = iterate(PARAMS, TravelingSettings(mode="fixed-point", tol=1e-11, degree=2, curved=True, mesh_size=0.04))
+    assert p2.converged
+    for key, col in P1_ERRORS.items():
+        err, bound = abs(getattr(new.shape, key) - getattr(p2.shape, key)), table_bound(P1_HS, col, pic.mesh_size)
+        assert err < bound, (key, err, bound, pic.mesh_size)
