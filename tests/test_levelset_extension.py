@@ -62,8 +62,9 @@ def test_several_polygons_and_whole_grid():
     psi = np.minimum(circle_distance(X, Y, (-0.5, 0), 0.3), circle_distance(X, Y, (0.5, 0), 0.3))
     a, b = zero_contours(psi, g)
     V = extend_from_boundary(g, psi, [a, b], [np.full(len(a), 1.0), np.full(len(b), 2.0)])
-    assert np.all(V[X < -0.05] == 1.0 if a[:, 0].mean() < 0 else V[X < -0.05] == 2.0)
-    assert set(np.unique(V)) == {1.0, 2.0}
+    # each node takes the value of the nearer circle (the grid's middle column, equidistant, left out)
+    left, right = (1.0, 2.0) if a[:, 0].mean() < 0 else (2.0, 1.0)
+    assert np.all(V[X < -0.05] == left) and np.all(V[X > 0.05] == right)
 
 
 def test_bad_input():
