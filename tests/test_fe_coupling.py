@@ -73,8 +73,8 @@ def test_settled_state_self_convergence_in_dt():
     means of area and perimeter over t in [0.9, 1.2] at dt = 6e-3, 3e-3, 1.5e-3. Measured
     (``benchmarks/bench_fe_coupling.py --settled --couplings second --dts ...``, docs/fe_solver.md):
     differences 3.3e-3, 1.0e-3 in area (order 1.66), then 4.1e-5 at dt = 7.5e-4 (order 3.2 over the four
-    levels: the first three are not asymptotic); the bounds are 1.5 - 0.2 for the first three (the lower
-    order they showed with the ENO2 level set, 1.48) and, for the last difference, the fitted model of the
+    levels: the first three are not asymptotic; docs/bench/bench_fe_coupling.md: 1.66 and 1.67 over the
+    three); asserted: 1.7 - 0.2 for the first three and, for the last difference, the fitted model of the
     ladder continued to dt = 7.5e-4 (:data:`SETTLED_DIFFS`)."""
     import importlib.util
 
@@ -93,7 +93,7 @@ def test_settled_state_self_convergence_in_dt():
     for k in ("area", "perimeter"):
         d = [abs(b[k] - a[k]) for a, b in zip(means, means[1:])]
         rate = observed_rate(dts[1:], d)
-        assert rate >= 1.5 - 0.2, f"settled {k}: order in dt {rate:.2f}; differences {d}"
+        assert rate >= 1.7 - 0.2, f"settled {k}: order in dt {rate:.2f}; differences {d}"
         bound = table_bound(table_dts, cols[k], dts[-1])
         assert d[-1] < bound, f"settled {k}: difference {d[-1]:.3e} >= {bound:.3e} at dt = {dts[-1]}; {means}"
 
