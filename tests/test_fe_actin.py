@@ -152,32 +152,31 @@ def disk_mesh():
     return mesh_polygon(circle(0.5), 0.1)
 
 
-def _time_errors(scheme, disk_mesh, steps_list, T=0.2):
-    """Fixed mesh, b(0) = b0 + a bump: errors against a 512-step BDF2 reference at T."""
+def _time_run(scheme, disk_mesh, n, T=0.2):
+    """Fixed mesh, b(0) = b0 - a bump, ``n`` steps of ``scheme`` to T: b's dof values at T."""
     p = ModelParams()
+    s = ActinSolver(p, 1, scheme)
+    s.set_mesh(disk_mesh)
+    s.b1.interpolate(lambda x: p.b0 - 5.0 * (0.25 - x[0] ** 2 - x[1] ** 2))
+    for _ in range(n):
+        info = s.step(T / n)
+        assert info.converged, info
+        s.advance_levels()
+    out = s.b.x.array.copy()
+    s.close()
+    return out
 
-    def run(n):
-        s = ActinSolver(p, 1, scheme)
-        s.set_mesh(disk_mesh)
-        s.b1.interpolate(lambda x: p.b0 - 5.0 * (0.25 - x[0] ** 2 - x[1] ** 2))
-        for _ in range(n):
-            info = s.step(T / n)
-            assert info.converged, info
-            s.advance_levels()
-        out = s.b.x.array.copy()
-        s.close()
-        return out
 
-    ref = run(512) if scheme == "bdf2" else None
-    return [run(n) for n in steps_list], ref
+@pytest.fixture(scope="module")
+def time_reference(disk_mesh):
+    """The 512-step BDF2 run that both schemes' errors are measured against."""
+    return _time_run("bdf2", disk_mesh, 512)
 
 
 @pytest.mark.parametrize("scheme, expected", [("bdf1", 1), ("bdf2", 2)])
-def test_time_order_on_fixed_mesh(scheme, expected, disk_mesh):
+def test_time_order_on_fixed_mesh(scheme, expected, disk_mesh, time_reference):
     steps = [8, 16, 32, 64]
-    sols, _ = _time_errors(scheme, disk_mesh, steps)
-    ref, _ = _time_errors("bdf2", disk_mesh, [512])
-    errs = [np.abs(u - ref[0]).max() for u in sols]
+    errs = [np.abs(_time_run(scheme, disk_mesh, n) - time_reference).max() for n in steps]
     rate = observed_rate([1 / n for n in steps], errs)
     assert rate >= expected - 0.2, f"{scheme}: observed rate {rate:.2f}, errors {errs}"
 
