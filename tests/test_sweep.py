@@ -148,9 +148,13 @@ def test_local_and_mpi_engines_same_rows_then_rerun_skips(tmp_path, capsys):
     rows = read_results(out_local / "results.csv")
     assert [(x["point"], x["status"]) for x in rows] == [("000_beta=2.5_terms=protrusion+curvature", "ok"),
                                                           ("001_beta=5.0_terms=protrusion+curvature+flux", "failed")]
-    assert float(rows[0]["t"]) == pytest.approx(0.05) and float(rows[0]["area"]) > 0
+    assert float(rows[0]["t"]) == pytest.approx(0.05)
     assert "blew up" in rows[1]["message"]
-    assert json.loads((out_local / "runs" / rows[0]["point"] / "summary.json").read_text())["status"] == "ok"
+    point = json.loads((out_local / "runs" / rows[0]["point"] / "summary.json").read_text())
+    assert point["status"] == "ok" and point["scene"]["model"]["beta"] == 2.5
+    # the row is its point run's result (the summary's end state), not only some positive number
+    for key in ("t", "area", "perimeter", "xc"):
+        assert float(rows[0][key]) == pytest.approx(point[key], rel=1e-12), (key, rows[0][key], point[key])
     assert (out_local / "model.beta.png").is_file()
 
     r = _cli("sweep", str(f), "--out", str(out_mpi), "--engine", "mpi", mpi=2)
