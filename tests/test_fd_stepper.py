@@ -196,8 +196,11 @@ def test_alternatives_run_and_stay_close(opts):
     run_steps(base, dt, 300)
     run_steps(alt, dt, 300)
     a, b = base.diagnostics(), alt.diagnostics()
-    assert abs(a["area_subcell"] - b["area_subcell"]) < 0.01 * a["area_subcell"]
-    assert abs(a["xa"] - b["xa"]) < 0.05 * a["xa"]
+    # measured (h = 1/20, 300 steps: the area moved by 2.0 %, xa by 0.019): relative differences 3e-5 ... 2.9e-3
+    # in area and 6.8e-4 ... 8.1e-3 in xa over these options
+    d_area, d_xa = abs(a["area_subcell"] / b["area_subcell"] - 1), abs(a["xa"] / b["xa"] - 1)
+    assert d_area < 0.01 and d_xa < 0.05, (d_area, d_xa)
+    assert max(d_area, d_xa) > 1e-8, "the option changed nothing: the run is the default run"
 
 
 def reinit_drifts(N: int, steps: int = 20) -> tuple[float, float]:
