@@ -281,7 +281,8 @@ def _rss_mb() -> float:
 
 def test_many_remeshes_do_not_leak():
     """Meshes live on COMM_SELF and PETSc objects are destroyed per mesh: no growth over hundreds of remeshes
-    (measured: 0.6 MB over 1400 remeshes; communicators are not exhausted)."""
+    (the whole stepper's soak, ``benchmarks/soak.py``, docs/performance.md: 0.1 MB from step 9000 to 100 000,
+    a constant count of live communicators; ``tests/test_soak.py`` runs 5000 in the slow tier)."""
     import gc
 
     s = ActinSolver(ModelParams(), 1)
