@@ -130,9 +130,9 @@ def test_moving_mesh_stepper_resumes_to_the_uninterrupted_run(tmp_path):
 def test_moving_mesh_stepper_agrees_with_remeshing_within_the_fe_error():
     """The circle to T = 0.1 at h = 1/15: area and centroid of the two mesh motions agree to within the FE error
     of the convergence study (docs/studies/convergence/convergence.md, FE P1 against its reference: err_area
-    at most 5.3e-4 at every level, 8.6e-4 of the area 0.618; err_xc 3.1e-3 at its coarsest h = 0.1, 1.1 % of
-    xc 0.28), asserted as relative differences of 2 x 5.3e-4 and 2 x 3.1e-3 (1.2 and 0.55 times those relative
-    errors), and the moving mesh is remeshed in few of the steps."""
+    at most 4.9e-4 at every level, 7.9e-4 of the area 0.618; err_xc 3.0e-3 at its coarsest h = 0.1, 1.1 % of
+    xc 0.28), asserted as relative differences of 2 x 4.9e-4 and 2 x 3.0e-3 (1.2 and 0.55 times those relative
+    errors; measured 6.2e-5 and 6.0e-6), and the moving mesh is remeshed in few of the steps."""
     from fem_cell.fe.stepper import FEStepper
 
     out = {}
@@ -143,8 +143,8 @@ def test_moving_mesh_stepper_agrees_with_remeshing_within_the_fe_error():
             st.advance(min(dt, 0.1 - st.t))
         out[motion] = (st.diagnostics(), st.remesh_count, st.steps)
     (da, na, steps), (dr, nr, _) = out["ale"], out["remesh"]
-    assert abs(da["area"] / dr["area"] - 1) < 2 * 5.3e-4, (da["area"], dr["area"])
-    assert abs(da["xc"] / dr["xc"] - 1) < 2 * 3.1e-3, (da["xc"], dr["xc"])
+    assert abs(da["area"] / dr["area"] - 1) < 2 * 4.9e-4, (da["area"], dr["area"])
+    assert abs(da["xc"] / dr["xc"] - 1) < 2 * 3.0e-3, (da["xc"], dr["xc"])
     assert nr == steps and na <= steps // 4, (na, nr, steps)
 
 
