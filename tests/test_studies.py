@@ -97,6 +97,16 @@ def test_stability_quick_classifies_ftcs_by_its_limit(tmp_path):
     # checkerboard mode is neutral, so factor 1.0 may go either way and is not asserted)
     assert all(r["class"] != "blown up" for r in fd if r["factor"] <= 0.8), fd
     assert all(r["class"] == "blown up" for r in fd if r["factor"] >= 1.33), fd
+    # FE (semi-implicit and explicit curvature at h = 1/10, factors 0.5 and 8 of h^2/(4 C2)): none drops out,
+    # none fails (b implicit), and a request above the advective CFL is cut to it, not taken (measured: dt 0.02
+    # taken as 0.01; areas 0.40 % and 0.39 % off the smallest-dt runs, inside the 2 % of "stable")
+    import importlib.util
+
+    fe = [r for r in res["rows"] if r["method"] == "fe"]
+    assert len(fe) == (4 if importlib.util.find_spec("dolfinx") else 0), fe
+    for r in fe:
+        assert r["status"] == "ok" and r["class"] == "stable", r
+        assert r["dt_eff"] < r["dt"] if r["factor"] > 1 else r["dt_eff"] == pytest.approx(r["dt"]), r
     assert (tmp_path / "stability.png").exists()
 
 
