@@ -60,10 +60,12 @@ def test_newton_converges_quadratically(picard_and_newton):
 
 def test_jacobian_spectral_radius_is_picards_contraction(picard_and_newton):
     """The spectral radius of DT_h from Newton's difference Jacobian against the contraction factor that Picard
-    iteration measures (residual ratios, an independent estimate of the same number): measured 0.0501 vs 0.0501."""
+    iteration measures (residual ratios, an independent estimate of the same number): measured 0.05007 vs the
+    median 0.05013 (0.12 %). The ratios from the fourth on scatter by 0.6 % until the residual nears the noise of
+    T_h (1e-13 .. 2e-12: the ratio into 9e-12 is 0.0515, the last, dropped, 0.12), so 2 %."""
     pic, new = picard_and_newton
     c = [rec["contraction"] for rec in pic.history[3:-1]]
-    assert new.contraction == pytest.approx(np.median(c), rel=0.1), (new.contraction, c)
+    assert new.contraction == pytest.approx(np.median(c), rel=0.02), (new.contraction, c)
 
 
 def test_parse_range_and_params():
