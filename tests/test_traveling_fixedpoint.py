@@ -203,9 +203,15 @@ def test_mesh_convergence_p1(mode, expected):
     assert dk[-1] < bound, (dk, bound)
 
 
+#: d k = |k(h) - k(h/2)| at h = 0.04, 0.02, 0.01, P2 curved (docs/traveling.md, ``python -m
+#: fem_cell.traveling.convergence --degree 2``, n = 2000).
+DK_P2 = (3.31e-08, 2.07e-09, 1.27e-10)
+
+
 @pytest.mark.slow
 def test_mesh_convergence_p2_curved_fixed_point():
-    """P2 on curved meshes: the fixed point converges at (measured) order 4 in s0, k, area."""
+    """P2 on curved meshes: the fixed point converges at (measured) order 4 in s0, k, area; the finest difference
+    of k (h = 0.02 against 0.01) below the fitted model of the measured d k column (:data:`DK_P2`)."""
     from fem_cell.traveling.convergence import study
 
     rows = study("fixed-point", [0.08, 0.04, 0.02, 0.01], degree=2, n=2000, tol=1e-11)
@@ -213,7 +219,8 @@ def test_mesh_convergence_p2_curved_fixed_point():
         r, d = _diff_rate(rows, key)
         assert r >= 4.0 - 0.2, f"{key}: observed order {r:.2f}, differences {d}"
     _, dk = _diff_rate(rows, "k")
-    assert dk[-1] < 1e-8, dk
+    bound = table_bound((0.04, 0.02, 0.01), DK_P2, 0.02)
+    assert dk[-1] < bound, (dk, bound)
 
 
 def test_run_traveling_quick_without_output():
