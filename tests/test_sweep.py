@@ -233,6 +233,28 @@ def test_killed_sweep_keeps_rows_and_resumes_the_stopped_point(tmp_path):
         assert float(rows[1][k]) == pytest.approx(float(want[k]), rel=1e-12, abs=1e-12), k
 
 
+def test_a_signal_in_the_time_loop_records_the_point_as_interrupted(tmp_path, monkeypatch):
+    """The time loop answers SIGINT/SIGTERM with a checkpoint and RunInterrupted: the point's status is
+    "interrupted" (rerun and resumed by the next sweep), with the loop's resume message, not "error"."""
+    from fem_cell import timeloop
+    from fem_cell.errors import RunInterrupted
+    from fem_cell.sweep.driver import prepare
+    from fem_cell.sweep.point import run_point
+
+    f = tmp_path / "s.toml"
+    f.write_text(BASE + TINY_SET + '[axes]\n"model.beta" = [2.5]\n')
+    tasks, _, _ = prepare(load_sweep(f), tmp_path / "out")
+
+    def interrupted(scene, stepper, out, **kw):
+        raise RunInterrupted("interrupted by SIGINT at t = 0.01 (step 10); resume with ...", "SIGINT", t=0.01)
+
+    monkeypatch.setattr(timeloop, "run", interrupted)
+    res = run_point(Path(tasks[0].run_dir))
+    assert res["status"] == "interrupted", res
+    assert res["message"].startswith("interrupted by SIGINT at t = 0.01")
+    assert json.loads((Path(tasks[0].run_dir) / "result.json").read_text())["status"] == "interrupted"
+
+
 def test_one_sweep_per_folder_at_a_time(tmp_path, capsys):
     from fem_cell.sweep.driver import _lock
 

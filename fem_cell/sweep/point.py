@@ -83,7 +83,7 @@ def _run_values(out: Path, scene: Any, status: str) -> dict[str, Any]:
 
 def run_point(run_dir: Path, resume: bool = False) -> dict[str, Any]:
     """Run the point described by ``run_dir/point.json``; return (and write) its ``result.json``."""
-    from ..errors import SolverFailure
+    from ..errors import RunInterrupted, SolverFailure
     from ..io import write_summary
     from ..scene import scene_from_dict
 
@@ -108,6 +108,8 @@ def run_point(run_dir: Path, resume: bool = False) -> dict[str, Any]:
             run(scene, stepper, run_dir, progress=False, resume=resume)
     except SolverFailure as exc:
         status, message = "failed", str(exc)
+    except RunInterrupted as exc:  # a signal inside the time loop: it wrote the checkpoint and says how to resume
+        status, message = "interrupted", str(exc)
     except KeyboardInterrupt:
         status, message = "interrupted", "interrupted (signal or the sweep stopped)"
     except Exception as exc:  # a bug or an unexpected failure of this point: recorded, the others go on
