@@ -62,7 +62,11 @@ def export_tree(rev: str, dest: Path) -> Path:
     """The files of commit ``rev`` in ``dest`` (``git archive``)."""
     dest.mkdir(parents=True, exist_ok=True)
     archive = dest.with_suffix(".tar")
-    subprocess.run(["git", "-C", str(REPO), "archive", "--format=tar", "-o", str(archive), rev], check=True)
+    res = subprocess.run(["git", "-C", str(REPO), "archive", "--format=tar", "-o", str(archive), rev],
+                         capture_output=True, text=True)
+    if res.returncode != 0:
+        raise SystemExit(f"bench_before_after: cannot export commit {rev!r} from {REPO} ({res.stderr.strip()}); "
+                         "a shallow clone may lack it: `git fetch --unshallow`, or pass --base REV")
     with tarfile.open(archive) as tar:
         tar.extractall(dest)
     archive.unlink()
