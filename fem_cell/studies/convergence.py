@@ -72,12 +72,6 @@ def _fe_available() -> bool:
     log.warning("DOLFINx is not installed: the study runs the FD method only")
     return False
 
-    if importlib.util.find_spec("fem_cell.fe") is None:
-        return False
-    import fem_cell.fe as fe
-
-    return hasattr(fe, "make_stepper")
-
 
 def study_scene(scene: Scene, quick: bool) -> tuple[Scene, str]:
     """The scene sized for the study: end time, and a grid just large enough for the path."""
