@@ -102,3 +102,23 @@ def test_dilation_is_scipys():
         mask = rng.random((20 + 3 * k, 31)) < 0.02 * (k % 6 + 1)
         for r in (1, 3, 5):
             assert np.array_equal(_dilate(mask, r), binary_dilation(mask, iterations=r)), (k, r)
+
+
+def test_extension_is_the_closest_point_rule_on_the_widened_band(setup):
+    """:meth:`NarrowBand.extend` (one compiled pass over the block's nodes) gives, bitwise, the closest-point
+    values of those nodes listed by ``np.nonzero`` (the query array it replaced), 0 elsewhere; the band there
+    is scipy's dilation of ``|psi| < width h`` by 3 nodes."""
+    from scipy.ndimage import binary_dilation
+
+    from fem_cell.levelset.extension import closest_point_values
+
+    g, psi, poly, V, _ = setup
+    nb = NarrowBand(g, WIDTH)
+    blk = nb.block(psi)
+    got = nb.extend(psi, blk, poly, V)
+    mask = binary_dilation(np.abs(psi[blk.slices]) < nb.limit, iterations=3)
+    ii, jj = np.nonzero(mask)
+    bg = blk.grid(g)
+    ref = np.zeros(mask.shape)
+    ref[ii, jj] = closest_point_values(np.column_stack([bg.x0 + ii * bg.h, bg.y0 + jj * bg.h]), poly, V)
+    assert np.array_equal(got, ref)

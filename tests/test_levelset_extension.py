@@ -122,3 +122,66 @@ def test_closest_point_search_equals_brute_force(seed):
     q = np.concatenate([q, np.column_stack([X[near], Y[near]])])
     got = closest_point_values(q, polys if len(polys) > 1 else polys[0], vals if len(vals) > 1 else vals[0])
     assert np.array_equal(got, _brute_force(q, polys, vals))
+
+
+def _x_sweep_reference(q, pts, vals):
+    """The nearest-vertex sweep as first written (x-sorted vertices only), in plain Python: the code the
+    compiled search replaced, kept as the reference for its tie rule. Returns the values and the number of
+    queries with an exact tie between nearest vertices."""
+    n = len(pts)
+    prv, nxt = (np.arange(n) - 1) % n, (np.arange(n) + 1) % n
+    order = np.argsort(pts[:, 0], kind="stable")
+    xs, ys = pts[order, 0], pts[order, 1]
+    out, k, ties = np.empty(len(q)), 0, 0
+    for i, (qx, qy) in enumerate(q):
+        d_all = (pts[:, 0] - qx) ** 2 + (pts[:, 1] - qy) ** 2
+        ties += int(np.sum(d_all == d_all.min()) > 1)
+        j0 = int(np.searchsorted(xs, qx))
+        best, jb = (pts[k, 0] - qx) ** 2 + (pts[k, 1] - qy) ** 2, -1
+        for rng_ in (range(j0, n), range(j0 - 1, -1, -1)):
+            for j in rng_:
+                dx = xs[j] - qx
+                if dx * dx > best:
+                    break
+                dy = ys[j] - qy
+                if dx * dx + dy * dy < best:
+                    best, jb = dx * dx + dy * dy, j
+        if jb >= 0:
+            k = int(order[jb])
+        best_d, best_v = np.inf, vals[k]
+        for other in (prv[k], nxt[k]):
+            ex, ey = pts[other] - pts[k]
+            t = min(max(((qx - pts[k, 0]) * ex + (qy - pts[k, 1]) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+            d = (pts[k, 0] + t * ex - qx) ** 2 + (pts[k, 1] + t * ey - qy) ** 2
+            if d < best_d:
+                best_d, best_v = d, (1.0 - t) * vals[k] + t * vals[other]
+        out[i] = best_v
+    return out, ties
+
+
+@pytest.mark.parametrize("shape", ["square", "octagon", "rectangle"])
+def test_search_keeps_the_x_sweeps_choice_on_ties(shape):
+    """The compiled search (x- or y-sorted sweep, whichever slab is thinner) returns the values of the x-sorted
+    sweep it replaced, bitwise, also where nearest vertices tie exactly (polygons with vertices on a grid of
+    spacing 1/8 or symmetric, queried at the nodes of the grid shifted by half a spacing, in grid order, the
+    band kernel's node order included: beside a side two neighbouring vertices tie)."""
+    from fem_cell.levelset.extension import closest_on_nodes
+
+    if shape == "octagon":
+        pts = np.array([[2, 0], [1, 1], [0, 2], [-1, 1], [-2, 0], [-1, -1], [0, -2], [1, -1]], float) / 4
+    else:  # 1 x 1 or 1.5 x 0.75, a vertex every 1/8
+        a, b = (8, 8) if shape == "square" else (12, 6)
+        s, t = np.arange(a) / 8, np.arange(b) / 8
+        pts = np.concatenate([np.c_[s, 0 * s], np.c_[0 * t + a / 8, t], np.c_[a / 8 - s, 0 * s + b / 8],
+                              np.c_[0 * t, b / 8 - t]]) - 0.5
+    vals = np.random.default_rng(5).normal(size=len(pts))
+    h, x0, y0 = 1 / 8, -1.0 - 1 / 16, -1.0 - 1 / 16
+    mask = np.ones((17, 17), dtype=bool)
+    mask[::3, 1::2] = False  # gaps in the node sequence: the sweep's start vertex jumps
+    ii, jj = np.nonzero(mask)
+    q = np.column_stack([x0 + ii * h, y0 + jj * h])
+    ref, ties = _x_sweep_reference(q, pts, vals)
+    assert ties > 20, f"only {ties} exact ties: the case does not test the tie rule"
+    assert np.array_equal(closest_point_values(q, pts, vals), ref)
+    out = closest_on_nodes(mask, x0, y0, h, pts, vals, np.full(mask.shape, -7.0))
+    assert np.array_equal(out[ii, jj], ref) and np.all(out[~mask] == -7.0)

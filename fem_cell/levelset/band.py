@@ -39,7 +39,7 @@ from numba import njit
 
 from .advect import advect_normal, godunov_norm
 from .curvature_si import HelmholtzSolver, SemiImplicitCurvature, kappa_grad_norm
-from .extension import closest_point_values
+from .extension import closest_on_nodes
 from .grid import Grid
 from .reinit import reinitialize
 
@@ -181,13 +181,8 @@ class NarrowBand:
         """Boundary values by the closest-point rule on the block's band nodes (widened by 3), 0 elsewhere."""
         sub = psi[blk.slices]
         mask = _dilate(np.abs(sub) < self.limit, 3)
-        out = np.zeros(sub.shape)
         g = blk.grid(self.grid)
-        ii, jj = np.nonzero(mask)
-        q = np.column_stack([g.x0 + ii * g.h, g.y0 + jj * g.h])
-        if len(q):
-            out[ii, jj] = closest_point_values(q, points, values)
-        return out
+        return closest_on_nodes(mask, g.x0, g.y0, g.h, points, values, np.zeros(sub.shape))
 
     def move(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], dt: float, C2: float = 0.0,
              transport: str = "eno2") -> NDArray[np.float64]:

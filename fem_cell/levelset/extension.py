@@ -13,7 +13,12 @@ sorted by x: from the query's x position outwards in both directions until
 ``dx^2`` exceeds the best squared distance so far. It is exact (the same
 vertex as a ``scipy.spatial.cKDTree`` query, up to exact ties) and, fused
 with the edge projection, cheaper than the tree query plus a numpy
-projection (measured in docs/performance.md).
+projection (measured in docs/performance.md). Where the boundary runs across
+the query's column (the previous nearest vertex lies more above or below the
+query than beside it) a sweep over the vertices sorted by y meets fewer of
+them; it returns the x sweep's vertex, ties included, so the values do not
+depend on which sweep ran. :func:`closest_on_nodes` runs the search over the
+nodes of a grid mask without a query array (the narrow band's extension).
 
 Why not ``skfmm.extension_velocities``: it extends values given at grid
 nodes next to the interface, so the boundary values would first have to be
@@ -30,7 +35,7 @@ from numpy.typing import NDArray
 
 from .grid import Grid
 
-__all__ = ["extend_from_boundary", "closest_point_values"]
+__all__ = ["extend_from_boundary", "closest_point_values", "closest_on_nodes"]
 
 
 def _as_polygons(points, values) -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -61,21 +66,31 @@ def _as_polygons(points, values) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     return np.concatenate(pts), np.concatenate(vals), np.concatenate(prv), np.concatenate(nxt)
 
 
-@njit(cache=True)
-def _closest_kernel(q, pts, vals, prv, nxt, xs, ys, order):  # pragma: no cover - compiled
-    """For each query: nearest vertex (x-sorted sweep), then the nearer of its two edges, value interpolated.
+@njit(cache=True, inline="always")
+def _advance(sorted_, v, j):  # pragma: no cover - compiled
+    """``np.searchsorted(sorted_, v)`` (side left) by a walk from ``j``: cheap when ``v`` moved little."""
+    n = sorted_.shape[0]
+    while j < n and sorted_[j] < v:
+        j += 1
+    while j > 0 and sorted_[j - 1] >= v:
+        j -= 1
+    return j
 
-    ``xs, ys``: the vertices sorted by x (``order``), contiguous, so that the sweep reads them in sequence.
+
+@njit(cache=True, inline="always")
+def _nearest(qx, qy, k, j0, j1, pts, xs, ys, order, yx, yy, yposx):  # pragma: no cover - compiled
+    """The nearest vertex to ``(qx, qy)``: the x-sorted sweep from ``j0 = searchsorted(xs, qx)``, starting
+    from the bound of vertex ``k``; on ties the vertex that sweep meets first (``k`` itself if it ties).
+
+    When ``k`` lies more above or below the query than beside it, the vertices in the slab
+    ``|y - qy| < distance`` are fewer than in the slab ``|x - qx| < distance`` (the boundary runs across the
+    query's column there), so the y-sorted copy (``yx, yy``; ``yposx``: the x-sorted position of each) is swept
+    from ``j1 = searchsorted(yy, qy)`` instead, keeping the x sweep's rule on ties: the same vertex.
     """
-    m, n = q.shape[0], pts.shape[0]
-    out = np.empty(m)
-    k = 0
-    for i in range(m):
-        qx, qy = q[i, 0], q[i, 1]
-        j0 = np.searchsorted(xs, qx)
-        # start from the previous query's vertex (neighbouring nodes share it mostly): an early cut-off
-        best = (pts[k, 0] - qx) ** 2 + (pts[k, 1] - qy) ** 2
-        jb = -1
+    n = xs.shape[0]
+    best = (pts[k, 0] - qx) ** 2 + (pts[k, 1] - qy) ** 2
+    jb = -1
+    if abs(pts[k, 0] - qx) >= abs(pts[k, 1] - qy):
         j = j0
         while j < n:
             dx = xs[j] - qx
@@ -96,21 +111,100 @@ def _closest_kernel(q, pts, vals, prv, nxt, xs, ys, order):  # pragma: no cover 
             if d < best:
                 best, jb = d, j
             j -= 1
-        if jb >= 0:
-            k = order[jb]
-        ax, ay = pts[k, 0], pts[k, 1]
-        best_d, best_v = np.inf, vals[k]
+    else:
+        # rank: the place of an x-sorted position in the x sweep's order (j0, j0 + 1, ..., n - 1, j0 - 1, ..., 0)
+        rb = -1
         for side in range(2):
-            other = prv[k] if side == 0 else nxt[k]
-            ex, ey = pts[other, 0] - ax, pts[other, 1] - ay
-            ll = ex * ex + ey * ey
-            t = ((qx - ax) * ex + (qy - ay) * ey) / ll if ll > 0 else 0.0
-            t = min(max(t, 0.0), 1.0)
-            rx, ry = ax + t * ex - qx, ay + t * ey - qy
-            d = rx * rx + ry * ry
-            if d < best_d:
-                best_d, best_v = d, (1.0 - t) * vals[k] + t * vals[other]
-        out[i] = best_v
+            j, step = (j1, 1) if side == 0 else (j1 - 1, -1)
+            while 0 <= j < n:
+                dy = yy[j] - qy
+                if dy * dy > best:
+                    break
+                dx = yx[j] - qx
+                d = dx * dx + dy * dy
+                if d <= best:
+                    p = yposx[j]
+                    r = p - j0 if p >= j0 else n + j0 - 1 - p
+                    if d < best or r < rb:
+                        best, jb, rb = d, p, r
+                j += step
+    return order[jb] if jb >= 0 else k
+
+
+@njit(cache=True, inline="always")
+def _edge_value(qx, qy, k, pts, vals, prv, nxt):  # pragma: no cover - compiled
+    """The value at the closest point to ``(qx, qy)`` on the nearer of the two edges at vertex ``k``."""
+    ax, ay = pts[k, 0], pts[k, 1]
+    best_d, best_v = np.inf, vals[k]
+    for side in range(2):
+        other = prv[k] if side == 0 else nxt[k]
+        ex, ey = pts[other, 0] - ax, pts[other, 1] - ay
+        ll = ex * ex + ey * ey
+        t = ((qx - ax) * ex + (qy - ay) * ey) / ll if ll > 0 else 0.0
+        t = min(max(t, 0.0), 1.0)
+        rx, ry = ax + t * ex - qx, ay + t * ey - qy
+        d = rx * rx + ry * ry
+        if d < best_d:
+            best_d, best_v = d, (1.0 - t) * vals[k] + t * vals[other]
+    return best_v
+
+
+@njit(cache=True)
+def _closest_kernel(q, pts, vals, prv, nxt, xs, ys, order, yx, yy, yposx):  # pragma: no cover - compiled
+    """For each query in turn: :func:`_nearest` (starting from the previous query's vertex: neighbouring
+    nodes share it mostly, an early cut-off), then :func:`_edge_value`."""
+    m = q.shape[0]
+    out = np.empty(m)
+    k = 0
+    for i in range(m):
+        qx, qy = q[i, 0], q[i, 1]
+        k = _nearest(qx, qy, k, np.searchsorted(xs, qx), np.searchsorted(yy, qy), pts, xs, ys, order, yx, yy, yposx)
+        out[i] = _edge_value(qx, qy, k, pts, vals, prv, nxt)
+    return out
+
+
+@njit(cache=True)
+def _closest_on_nodes(mask, x0, y0, h, pts, vals, prv, nxt, xs, ys, order, yx, yy, yposx, out
+                      ):  # pragma: no cover - compiled
+    """:func:`_closest_kernel` at the nodes ``(x0 + i h, y0 + j h)`` where ``mask``, in C order, into ``out``
+    (the queries of ``np.nonzero(mask)``, without building them; the sweeps' start positions walked from
+    node to node instead of searched)."""
+    nx, ny = mask.shape
+    k = j0 = j1 = 0
+    for i in range(nx):
+        qx = x0 + i * h
+        j0 = _advance(xs, qx, j0)
+        for j in range(ny):
+            if mask[i, j]:
+                qy = y0 + j * h
+                j1 = _advance(yy, qy, j1)
+                k = _nearest(qx, qy, k, j0, j1, pts, xs, ys, order, yx, yy, yposx)
+                out[i, j] = _edge_value(qx, qy, k, pts, vals, prv, nxt)
+
+
+def _sorted_polygons(points, values):
+    """The arguments of the compiled kernels: vertices, values, neighbours, the vertices sorted by x
+    (coordinates and order) and those sorted again by y (coordinates, x-sorted position)."""
+    pts, vals, prv, nxt = _as_polygons(points, values)
+    pts = np.ascontiguousarray(pts)
+    order = np.argsort(pts[:, 0], kind="stable")
+    xs, ys = np.ascontiguousarray(pts[order, 0]), np.ascontiguousarray(pts[order, 1])
+    yposx = np.argsort(ys, kind="stable")
+    return pts, vals, prv, nxt, xs, ys, order, np.ascontiguousarray(xs[yposx]), np.ascontiguousarray(ys[yposx]), yposx
+
+
+def closest_on_nodes(mask: NDArray[np.bool_], x0: float, y0: float, h: float, points, values,
+                     out: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`closest_point_values` at the nodes ``(x0 + i h, y0 + j h)`` of a grid where ``mask`` is set,
+    written into ``out`` (the other entries are left as they are); returns ``out``.
+
+    The same values as ``closest_point_values`` of ``np.nonzero(mask)``'s nodes in that order, bitwise: the
+    same compiled sweep, without the query array.
+    """
+    mask = np.ascontiguousarray(mask, dtype=bool)
+    if out.shape != mask.shape:
+        raise ValueError(f"out has shape {out.shape}, expected the mask's {mask.shape}")
+    _closest_on_nodes(mask, float(x0), float(y0), float(h), *_sorted_polygons(points, values), out)
     return out
 
 
@@ -121,11 +215,8 @@ def closest_point_values(query: NDArray[np.float64], points, values) -> NDArray[
     with ``values`` ``(N,)`` (or a list); values are interpolated linearly
     along the polygon edges.
     """
-    pts, vals, prv, nxt = _as_polygons(points, values)
     q = np.ascontiguousarray(np.asarray(query, dtype=float).reshape(-1, 2))
-    order = np.argsort(pts[:, 0], kind="stable")
-    xs, ys = np.ascontiguousarray(pts[order, 0]), np.ascontiguousarray(pts[order, 1])
-    return _closest_kernel(q, np.ascontiguousarray(pts), vals, prv, nxt, xs, ys, order)
+    return _closest_kernel(q, *_sorted_polygons(points, values))
 
 
 def extend_from_boundary(
