@@ -353,11 +353,18 @@ def _iterate_dmg(psi0, h, band, iterations, cfl):  # pragma: no cover - compiled
                     m = frac[k, i, j]
             dtau[i, j] = cfl * h * m
     psi = psi0.copy()
+    star = np.empty_like(psi)
     l0 = np.empty_like(psi)
     l1 = np.empty_like(psi)
     for _ in range(iterations):
         _rhs_dmg(psi, S, frac, zero, active, h, l0)
-        star = psi + dtau * l0
+        # Heun's two stages as loops into kept arrays (the operations of psi + dtau l0 and
+        # psi += 0.5 dtau (l0 + l1), without their temporaries)
+        for i in range(nx):
+            for j in range(ny):
+                star[i, j] = psi[i, j] + dtau[i, j] * l0[i, j]
         _rhs_dmg(star, S, frac, zero, active, h, l1)
-        psi += 0.5 * dtau * (l0 + l1)
+        for i in range(nx):
+            for j in range(ny):
+                psi[i, j] += 0.5 * dtau[i, j] * (l0[i, j] + l1[i, j])
     return psi
