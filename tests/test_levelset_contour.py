@@ -171,3 +171,67 @@ def test_contours_on_the_inside_box_equal_the_whole_grid(seed):
     assert cs.n_components + cs.n_holes == len(ref) >= 2
     for p, r in zip(cs.polygons, ref):
         assert p.shape == r.shape and np.abs(p - r).max() < 1e-14
+
+
+def _fields(rng, n):
+    """Fields for marching squares: noise (saddles, many small contours, open ones at the border), smooth
+    waves and blobs, on boxes of 3 to 60 nodes a side."""
+    for k in range(n):
+        nx, ny = (int(v) for v in rng.integers(3, 60, 2))
+        x, y = np.meshgrid(np.linspace(0, 1, nx), np.linspace(0, 1, ny), indexing="ij")
+        kind = k % 3
+        if kind == 0:
+            yield rng.normal(size=(nx, ny))
+        elif kind == 1:
+            yield np.sin(rng.uniform(2, 20) * x + 1.0) * np.cos(rng.uniform(2, 20) * y) + rng.uniform(-0.5, 0.5)
+        else:
+            f = np.full((nx, ny), 1.0)
+            for _ in range(3):
+                c = rng.uniform(0, 1, 2)
+                f = np.minimum(f, np.hypot(x - c[0], y - c[1]) - rng.uniform(0.05, 0.4))
+            yield f
+
+
+def test_compiled_marching_squares_is_scikit_images():
+    """The compiled contours (segments and their assembly) are ``skimage.measure.find_contours``' at level 0
+    with ``positive_orientation="low"``, bitwise: the same contours in the same order from the same first
+    point, open ones at the border included; a node exactly at 0 hands over to find_contours (None)."""
+    from skimage import measure
+
+    from fem_cell.levelset.contour import _find_contours
+
+    rng = np.random.default_rng(11)
+    compared = n_contours = 0
+    for f in _fields(rng, 150):
+        got = _find_contours(f)
+        ref = measure.find_contours(f, 0.0, positive_orientation="low")
+        assert got is not None, "no node is exactly at 0 in these fields"
+        assert len(got) == len(ref) and all(np.array_equal(a, b) for a, b in zip(got, ref))
+        compared += 1
+        n_contours += len(ref)
+    assert n_contours > 1000, n_contours
+    f = next(_fields(rng, 1))
+    f[1, 1] = 0.0
+    assert _find_contours(f) is None
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_contour_set_compiled_equals_its_find_contours_path(seed, monkeypatch):
+    """contour_set with the compiled contours gives the polygons, areas and topology of its find_contours
+    path, bitwise (blobs with holes away from the grid edge)."""
+    import fem_cell.levelset.contour as contour
+
+    rng = np.random.default_rng(seed)
+    g = Grid.from_extent((-1.0, 2.0, -1.0, 1.0), 0.025)
+    X, Y = g.mesh()
+    psi = np.full(g.shape, 0.3)
+    for _ in range(5):
+        c = rng.uniform([-0.5, -0.5], [1.5, 0.5])
+        psi = np.minimum(psi, np.hypot(X - c[0], Y - c[1]) - rng.uniform(0.05, 0.3))
+    psi = np.maximum(psi, 0.08 - np.hypot(X - 0.5, Y))
+    got = contour_set(psi, g)
+    monkeypatch.setattr(contour, "_find_contours", lambda field: None)
+    ref = contour_set(psi, g)
+    assert len(got.polygons) == len(ref.polygons) >= 2
+    assert all(np.array_equal(a, b) for a, b in zip(got.polygons, ref.polygons))
+    assert np.array_equal(got.areas, ref.areas) and got[2:] == ref[2:]

@@ -1,7 +1,13 @@
-"""Zero contour of psi as closed polygons (scikit-image marching squares).
+"""Zero contour of psi as closed polygons (scikit-image's marching squares).
 
 ``skimage.measure.find_contours`` interpolates linearly along grid edges, so
-the vertices are sub-cell accurate (second order). This module maps its
+the vertices are sub-cell accurate (second order). Its segments are compiled
+but their assembly into contours is a Python loop over dictionaries, which the
+FE step would pay twice per step; :func:`contour_set` therefore runs the same
+algorithm compiled (:func:`_marching_squares`, :func:`_assemble`: the same
+contours from the same first points, bitwise, ``tests/test_levelset_contour.py``)
+and hands over to find_contours itself where a crossing falls on a grid node
+or the contour reaches the grid edge. This module maps the
 ``(row, col)`` output to ``(x, y)``, drops the repeated end point and
 duplicate vertices, orients every polygon with ``psi < 0`` on its left
 (outer boundaries counter-clockwise, holes clockwise) and sorts them by
@@ -79,6 +85,244 @@ def _clean(p: NDArray[np.float64], tol: float) -> NDArray[np.float64]:
     return p
 
 
+@njit(cache=True, inline="always")
+def _fraction(a, b, level):  # pragma: no cover - compiled
+    """Where the linear interpolant from ``a`` to ``b`` crosses ``level`` (0 when ``a == b``)."""
+    return 0.0 if b == a else (level - a) / (b - a)
+
+
+@njit(cache=True)
+def _marching_squares(f, level):  # pragma: no cover - compiled
+    """The contour segments of ``f`` at ``level`` as ``measure.find_contours`` makes them (its defaults:
+    ``fully_connected="low"``, low values on the left of each segment), square by square in C order.
+
+    Returns the segments ``(K, 4)`` (from row, col, to row, col), the grid edge each end lies on ``(K, 2)``
+    (edges along a row: ``r (nc - 1) + c``; along a column: ``nr (nc - 1) + r nc + c``), and False
+    if an end fell on a grid node (a node exactly at the level, or a crossing rounded onto one), where
+    edges and points no longer correspond one to one.
+    """
+    nr, nc = f.shape
+    nh = nr * (nc - 1)
+    cap = 2 * (nr - 1) * (nc - 1)
+    seg = np.empty((cap, 4))
+    eid = np.empty((cap, 2), np.int64)
+    pts = np.empty((4, 2))
+    ids = np.empty(4, np.int64)
+    k = 0
+    ok = True
+    for r in range(nr - 1):
+        for c in range(nc - 1):
+            ul, ur, ll, lr = f[r, c], f[r, c + 1], f[r + 1, c], f[r + 1, c + 1]
+            if math.isnan(ul) or math.isnan(ur) or math.isnan(ll) or math.isnan(lr):
+                continue
+            case = (1 if ul > level else 0) + (2 if ur > level else 0) + (4 if ll > level else 0) \
+                + (8 if lr > level else 0)
+            if case == 0 or case == 15:
+                continue
+            # the crossings on the square's edges: 0 top (row r), 1 bottom (row r + 1), 2 left (col c),
+            # 3 right (col c + 1)
+            pts[0, 0], pts[0, 1] = r, c + _fraction(ul, ur, level)
+            pts[1, 0], pts[1, 1] = r + 1, c + _fraction(ll, lr, level)
+            pts[2, 0], pts[2, 1] = r + _fraction(ul, ll, level), c
+            pts[3, 0], pts[3, 1] = r + _fraction(ur, lr, level), c + 1
+            ids[0], ids[1] = r * (nc - 1) + c, (r + 1) * (nc - 1) + c
+            ids[2], ids[3] = nh + r * nc + c, nh + r * nc + c + 1
+            # (from, to) edge pairs of each case, low values on the left; the saddles 6 and 9 with the low
+            # corners connected
+            if case == 1:
+                a0, b0, a1, b1 = 0, 2, -1, -1
+            elif case == 2:
+                a0, b0, a1, b1 = 3, 0, -1, -1
+            elif case == 3:
+                a0, b0, a1, b1 = 3, 2, -1, -1
+            elif case == 4:
+                a0, b0, a1, b1 = 2, 1, -1, -1
+            elif case == 5:
+                a0, b0, a1, b1 = 0, 1, -1, -1
+            elif case == 6:
+                a0, b0, a1, b1 = 3, 0, 2, 1
+            elif case == 7:
+                a0, b0, a1, b1 = 3, 1, -1, -1
+            elif case == 8:
+                a0, b0, a1, b1 = 1, 3, -1, -1
+            elif case == 9:
+                a0, b0, a1, b1 = 0, 2, 1, 3
+            elif case == 10:
+                a0, b0, a1, b1 = 1, 0, -1, -1
+            elif case == 11:
+                a0, b0, a1, b1 = 1, 2, -1, -1
+            elif case == 12:
+                a0, b0, a1, b1 = 2, 3, -1, -1
+            elif case == 13:
+                a0, b0, a1, b1 = 0, 3, -1, -1
+            else:
+                a0, b0, a1, b1 = 2, 0, -1, -1
+            for e in (a0, b0, a1, b1):
+                # the crossing's free coordinate on a node: edges no longer name the points
+                if e >= 0 and pts[e, 0] == math.floor(pts[e, 0]) and pts[e, 1] == math.floor(pts[e, 1]):
+                    ok = False
+            for a, b in ((a0, b0), (a1, b1)):
+                if a >= 0:
+                    seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3] = pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1]
+                    eid[k, 0], eid[k, 1] = ids[a], ids[b]
+                    k += 1
+    return seg[:k], eid[:k], ok
+
+
+@njit(cache=True)
+def _assemble(seg, eid, n_edges):  # pragma: no cover - compiled
+    """The joins of ``measure.find_contours``' assembly (``_assemble_contours``) of the segments ``seg``.
+
+    Segment by segment: a segment whose end starts a contour and whose start ends one joins the two (the
+    contour made first survives) or closes one; otherwise it extends one or starts a new one. The points
+    are named by their grid edges ``eid`` (one to one when :func:`_marching_squares` says so), the contours
+    are linked lists, so the contours come out in the same order from the same first point. Returns the
+    points of the contours one after the other, the offsets where each starts, and False (nothing) if a
+    segment names a contour already merged into another.
+    """
+    k = seg.shape[0]
+    cap = 2 * k + 1
+    pr = np.empty(cap)
+    pc = np.empty(cap)
+    pe = np.empty(cap, np.int64)
+    nxt = np.full(cap, -1, np.int64)
+    head = np.empty(k, np.int64)
+    tail = np.empty(k, np.int64)
+    alive = np.zeros(k, np.bool_)
+    starts = np.full(n_edges, -1, np.int64)  # contour starting at the point on an edge
+    ends = np.full(n_edges, -1, np.int64)
+    offsets_none = np.zeros(1, np.int64)
+    nodes = 0
+    ncont = 0
+    for s in range(k):
+        fe, te = eid[s, 0], eid[s, 1]
+        t_c, h_c = starts[te], ends[fe]
+        starts[te] = -1
+        ends[fe] = -1
+        if (t_c >= 0 and not alive[t_c]) or (h_c >= 0 and not alive[h_c]):
+            # a merged-away contour named again: its deque would live on in find_contours, not here
+            return pr[:0].reshape(0, 1), offsets_none, False
+        if t_c >= 0 and h_c >= 0:
+            if t_c == h_c:  # close the contour: append the end point
+                pr[nodes], pc[nodes], pe[nodes] = seg[s, 2], seg[s, 3], te
+                nxt[tail[h_c]] = nodes
+                tail[h_c] = nodes
+                nodes += 1
+            elif t_c > h_c:  # the contour ending here absorbs the one starting at the segment's end
+                nxt[tail[h_c]] = head[t_c]
+                tail[h_c] = tail[t_c]
+                alive[t_c] = False
+                starts[pe[head[h_c]]] = h_c
+                ends[pe[tail[h_c]]] = h_c
+            else:  # the contour starting at the segment's end absorbs the one ending at its start
+                nxt[tail[h_c]] = head[t_c]
+                head[t_c] = head[h_c]
+                alive[h_c] = False
+                starts[pe[head[t_c]]] = t_c
+                ends[pe[tail[t_c]]] = t_c
+        elif t_c < 0 and h_c < 0:  # a new contour
+            pr[nodes], pc[nodes], pe[nodes] = seg[s, 0], seg[s, 1], fe
+            pr[nodes + 1], pc[nodes + 1], pe[nodes + 1] = seg[s, 2], seg[s, 3], te
+            nxt[nodes] = nodes + 1
+            head[ncont], tail[ncont] = nodes, nodes + 1
+            alive[ncont] = True
+            starts[fe] = ncont
+            ends[te] = ncont
+            nodes += 2
+            ncont += 1
+        elif h_c < 0:  # prepend the segment's start to the contour starting at its end
+            pr[nodes], pc[nodes], pe[nodes] = seg[s, 0], seg[s, 1], fe
+            nxt[nodes] = head[t_c]
+            head[t_c] = nodes
+            starts[fe] = t_c
+            nodes += 1
+        else:  # append the segment's end to the contour ending at its start
+            pr[nodes], pc[nodes], pe[nodes] = seg[s, 2], seg[s, 3], te
+            nxt[tail[h_c]] = nodes
+            tail[h_c] = nodes
+            ends[te] = h_c
+            nodes += 1
+    out = np.empty((nodes, 2))
+    offsets = np.zeros(ncont + 1, np.int64)
+    m = 0
+    n_out = 0
+    for c in range(ncont):
+        if not alive[c]:
+            continue
+        q = head[c]
+        while True:
+            out[m, 0], out[m, 1] = pr[q], pc[q]
+            m += 1
+            if q == tail[c]:
+                break
+            q = nxt[q]
+        n_out += 1
+        offsets[n_out] = m
+    return out[:m], offsets[:n_out + 1], True
+
+
+@njit(cache=True)
+def _inside_box(psi):  # pragma: no cover - compiled
+    """Whether ``psi < 0`` on the grid's edge, and the rows and columns spanned by ``psi <= 0`` (first, last;
+    -1 when there is none): the reductions of :func:`contour_set` in one pass."""
+    nx, ny = psi.shape
+    touches = False
+    for j in range(ny):
+        touches = touches or psi[0, j] < 0 or psi[nx - 1, j] < 0
+    for i in range(nx):
+        touches = touches or psi[i, 0] < 0 or psi[i, ny - 1] < 0
+    r0 = r1 = c0 = c1 = -1
+    for i in range(nx):
+        for j in range(ny):
+            if psi[i, j] <= 0.0:
+                if r0 < 0:
+                    r0 = i
+                r1 = i
+                if c0 < 0 or j < c0:
+                    c0 = j
+                if j > c1:
+                    c1 = j
+    return touches, r0, r1, c0, c1
+
+
+@njit(cache=True)
+def _to_xy_clean(c, i0, j0, x0, y0, h, tol):  # pragma: no cover - compiled
+    """The contour ``c`` (rows, cols of the field at ``i0, j0``) in ``(x, y)``, then :func:`_clean` of it."""
+    n = c.shape[0]
+    p = np.empty((n, 2))
+    for m in range(n):
+        p[m, 0] = x0 + (c[m, 0] + i0) * h
+        p[m, 1] = y0 + (c[m, 1] + j0) * h
+    if n > 1 and abs(p[0, 0] - p[n - 1, 0]) <= tol and abs(p[0, 1] - p[n - 1, 1]) <= tol:
+        n -= 1
+    keep = np.empty(n, np.bool_)
+    for m in range(n):
+        keep[m] = m == 0 or abs(p[m, 0] - p[m - 1, 0]) > tol or abs(p[m, 1] - p[m - 1, 1]) > tol
+    out = np.empty((int(keep.sum()), 2))
+    k = 0
+    for m in range(n):
+        if keep[m]:
+            out[k, 0], out[k, 1] = p[m, 0], p[m, 1]
+            k += 1
+    if k > 1 and abs(out[0, 0] - out[k - 1, 0]) <= tol and abs(out[0, 1] - out[k - 1, 1]) <= tol:
+        k -= 1
+    return out[:k].copy()
+
+
+def _find_contours(field: NDArray[np.float64]) -> list[NDArray[np.float64]] | None:
+    """``measure.find_contours(field, 0.0, positive_orientation="low")``, compiled (:func:`_marching_squares`,
+    :func:`_assemble`): the same contours, bitwise; None where a crossing is on a grid node or a merged
+    contour comes back (then the caller runs find_contours)."""
+    seg, eid, ok = _marching_squares(np.ascontiguousarray(field, dtype=np.float64), 0.0)
+    if not ok:
+        return None
+    nr, nc = field.shape
+    pts, offsets, ok = _assemble(seg, eid, nr * (nc - 1) + (nr - 1) * nc)
+    if not ok:
+        return None
+    return [pts[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
+
+
 def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") -> ContourSet:
     """All zero contours of ``psi`` with their topology.
 
@@ -95,8 +339,8 @@ def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") ->
     grid.check(psi, "psi")
     if edge not in ("close", "raise"):
         raise ValueError(f"edge must be 'close' or 'raise', got {edge!r}")
-    psi = np.asarray(psi, dtype=float)
-    touches = bool(np.any(psi[0, :] < 0) or np.any(psi[-1, :] < 0) or np.any(psi[:, 0] < 0) or np.any(psi[:, -1] < 0))
+    psi = np.ascontiguousarray(psi, dtype=float)
+    touches, r0, r1, c0, c1 = _inside_box(psi)
     if touches and edge == "raise":
         where = np.argwhere(np.pad(np.zeros((grid.nx - 2, grid.ny - 2), bool), 1, constant_values=True) & (psi < 0))[0]
         x, y = grid.x[where[0]], grid.y[where[1]]
@@ -110,30 +354,35 @@ def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") ->
         # a ring of positive ghost nodes closes the contours just outside the edge; clip them back onto it
         field = np.pad(psi, 1, constant_values=max(float(np.abs(psi).max()), grid.h))
         i0 = j0 = -1
-    else:
-        inside = psi <= 0.0
-        rows = np.flatnonzero(inside.any(axis=1))
-        cols = np.flatnonzero(inside.any(axis=0))
-        if len(rows):
-            i0, j0 = max(int(rows[0]) - 1, 0), max(int(cols[0]) - 1, 0)
-            field = psi[i0:int(rows[-1]) + 2, j0:int(cols[-1]) + 2]
+    elif r0 >= 0:
+        i0, j0 = max(r0 - 1, 0), max(c0 - 1, 0)
+        field = psi[i0:r1 + 2, j0:c1 + 2]
     tol = 1e-12 * grid.h
     polys, areas = [], []
-    # positive_orientation="low": psi < 0 on the left in (i, j), and (i, j) -> (x, y) keeps orientation
-    for c in measure.find_contours(field, 0.0, positive_orientation="low"):
-        p = np.empty_like(c)
-        p[:, 0] = grid.x0 + (c[:, 0] + i0) * grid.h
-        p[:, 1] = grid.y0 + (c[:, 1] + j0) * grid.h
-        if touches:
-            x0, x1, y0, y1 = grid.extent
-            p[:, 0] = np.clip(p[:, 0], x0, x1)
-            p[:, 1] = np.clip(p[:, 1], y0, y1)
-        p = _clean(p, tol)
-        if len(p) < 3:
-            continue
-        a = polygon_signed_area(p)
-        polys.append(np.ascontiguousarray(p))
-        areas.append(a)
+    raw = None if touches else _find_contours(field)
+    if raw is not None:  # the common case, compiled: no contour at the grid's edge
+        for c in raw:
+            p = _to_xy_clean(c, i0, j0, grid.x0, grid.y0, grid.h, tol)
+            if len(p) < 3:
+                continue
+            polys.append(p)
+            areas.append(polygon_signed_area(p))
+    else:
+        # positive_orientation="low": psi < 0 on the left in (i, j), and (i, j) -> (x, y) keeps orientation
+        for c in measure.find_contours(field, 0.0, positive_orientation="low"):
+            p = np.empty_like(c)
+            p[:, 0] = grid.x0 + (c[:, 0] + i0) * grid.h
+            p[:, 1] = grid.y0 + (c[:, 1] + j0) * grid.h
+            if touches:
+                x0, x1, y0, y1 = grid.extent
+                p[:, 0] = np.clip(p[:, 0], x0, x1)
+                p[:, 1] = np.clip(p[:, 1], y0, y1)
+            p = _clean(p, tol)
+            if len(p) < 3:
+                continue
+            a = polygon_signed_area(p)
+            polys.append(np.ascontiguousarray(p))
+            areas.append(a)
     order = np.argsort(-np.abs(np.asarray(areas)), kind="stable")
     polys = [polys[k] for k in order]
     areas = np.asarray(areas, dtype=float)[order] if areas else np.zeros(0)
