@@ -346,3 +346,24 @@ def test_growing_disk_bdf2_needs_the_extrapolated_transfer():
     assert rate >= 2 - 0.2, f"extrapolate: observed rate {rate:.2f}, errors {errs}"
     rate_b0, errs_b0 = rates["b0"]
     assert rate_b0 < 1.0, f"b0: observed rate {rate_b0:.2f}, errors {errs_b0} (expected to stall)"
+
+
+def test_flux_is_kept_until_the_step_changes(disk_mesh):
+    """flux() assembles the boundary flux once per state of b: after a step, the trial's flux, the accepted
+    step's (advance_levels) and a fresh assembly before the levels move are the same values; the next step
+    assembles again."""
+    from fem_cell.fe.flux import boundary_flux
+
+    p = ModelParams()
+    s = ActinSolver(p, 1, "bdf2")
+    s.set_mesh(disk_mesh)
+    s.b1.interpolate(lambda x: p.b0 - 5.0 * (0.25 - x[0] ** 2 - x[1] ** 2))
+    for _ in range(3):
+        assert s.step(0.01).converged
+        trial = s.flux()
+        fresh = boundary_flux(s.F_form, s._bmass_form, s.b, s.cell_mesh, p.b0, p.diffusion_factor)
+        assert np.array_equal(trial.grad_b, fresh.grad_b) and trial.integral == fresh.integral
+        s.advance_levels()
+        assert s.flux() is trial
+    assert s.step(0.01).converged and s.flux() is not trial
+    s.close()

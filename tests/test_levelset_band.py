@@ -122,3 +122,18 @@ def test_extension_is_the_closest_point_rule_on_the_widened_band(setup):
     ref = np.zeros(mask.shape)
     ref[ii, jj] = closest_point_values(np.column_stack([bg.x0 + ii * bg.h, bg.y0 + jj * bg.h]), poly, V)
     assert np.array_equal(got, ref)
+
+
+def test_band_box_is_the_bounding_box_of_the_band():
+    """The compiled bounding box of ``|psi| < limit`` is numpy's (rows and columns with a node in the band),
+    on random fields of sparse to dense bands, and (-1, ...) for none."""
+    from fem_cell.levelset.band import _band_box
+
+    rng = np.random.default_rng(7)
+    for k in range(40):
+        psi = rng.normal(size=(5 + k, 3 + 2 * k)) * (1 + k % 7)
+        inband = np.abs(psi) < 0.3
+        rows, cols = np.flatnonzero(inband.any(axis=1)), np.flatnonzero(inband.any(axis=0))
+        expected = (rows[0], rows[-1] + 1, cols[0], cols[-1] + 1) if len(rows) else (-1, -1, -1, -1)
+        assert _band_box(psi, 0.3) == expected, k
+    assert _band_box(np.ones((4, 4)), 0.5) == (-1, -1, -1, -1)

@@ -414,8 +414,7 @@ class ActinSolver:
         The boundary flux of the accepted step is computed first (it needs
         the old levels in the residual) and kept for :meth:`flux`.
         """
-        if self._flux is None:
-            self._flux = self.flux()
+        self.flux()
         self.b2.x.array[:] = self.b1.x.array
         self.b1.x.array[:] = self.b.x.array
         self._have_b2 = self.scheme == "bdf2"
@@ -447,10 +446,12 @@ class ActinSolver:
 
         After :meth:`advance_levels` this is the flux of the accepted step.
         """
-        if self._flux is not None:
-            return self._flux
-        return boundary_flux(self.F_form, self._bmass_form, self.b, self.cell_mesh,
-                             self.params.b0, self.params.diffusion_factor, self._F)
+        # kept until b, its levels or the mesh change (step, set_mesh, move_mesh, ...): the accepted step's
+        # flux is then the one its trial computed, not assembled again by advance_levels
+        if self._flux is None:
+            self._flux = boundary_flux(self.F_form, self._bmass_form, self.b, self.cell_mesh,
+                                       self.params.b0, self.params.diffusion_factor, self._F)
+        return self._flux
 
     def close(self) -> None:
         """Free the PETSc objects."""

@@ -502,6 +502,7 @@ class FEStepper:
                     s.b2.x.array[:] = z["b2"][idx]
                     s._have_b2 = bool(z["have_b2"])
                     s.dt_prev = None if math.isnan(float(z["dt_prev"])) else float(z["dt_prev"])
+                s._flux = None  # b set by hand: a flux kept from before is not its
                 if dist.max() > 1e-8:
                     log.warning("fe: resumed b by nearest dof (mesh differs by %.3g)", dist.max())
                 if "flux_points" in z:

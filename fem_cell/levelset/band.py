@@ -113,6 +113,25 @@ def _dilate(mask, r):  # pragma: no cover - compiled
     return out
 
 
+@njit(cache=True)
+def _band_box(psi, limit):  # pragma: no cover - compiled
+    """The rows ``i0 <= i < i1`` and columns ``j0 <= j < j1`` spanned by the nodes with ``|psi| < limit``
+    (all -1 when there is none), in one pass."""
+    nx, ny = psi.shape
+    i0 = i1 = j0 = j1 = -1
+    for i in range(nx):
+        for j in range(ny):
+            if abs(psi[i, j]) < limit:
+                if i0 < 0:
+                    i0 = i
+                i1 = i + 1
+                if j0 < 0 or j < j0:
+                    j0 = j
+                if j + 1 > j1:
+                    j1 = j + 1
+    return i0, i1, j0, j1
+
+
 def si_margin(a: float, tol: float = 1e-13) -> int:
     """Cells beyond the band after which the semi-implicit solve may be cut (relative change ``tol``).
 
@@ -169,13 +188,10 @@ class NarrowBand:
 
     def block(self, psi: NDArray[np.float64]) -> Block:
         """Bounding box of the band ``|psi| < width h``, widened by ``margin`` cells."""
-        inband = np.abs(psi) < self.limit
-        rows = np.flatnonzero(inband.any(axis=1))
-        cols = np.flatnonzero(inband.any(axis=0))
-        if not len(rows):
+        i0, i1, j0, j1 = _band_box(np.ascontiguousarray(psi, dtype=float), self.limit)
+        if i0 < 0:
             raise ValueError("NarrowBand.block: psi has no node in the band (no interface)")
-        return Block(int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1).widened(
-            self.margin, self.grid.shape)
+        return Block(i0, i1, j0, j1).widened(self.margin, self.grid.shape)
 
     def extend(self, psi: NDArray[np.float64], blk: Block, points, values) -> NDArray[np.float64]:
         """Boundary values by the closest-point rule on the block's band nodes (widened by 3), 0 elsewhere."""
