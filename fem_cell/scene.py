@@ -152,6 +152,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "transport": Key("str", "weno5", "one-sided differences of the level set's Godunov transport: 'weno5' "
                          "(fifth order where psi is smooth, Jiang-Peng) or 'eno2' (second order, the paper's)",
                          choices=("weno5", "eno2")),
+        "extension": Key("str", "cubic", "how the boundary speed is read at a grid node's closest boundary "
+                         "point: 'cubic' (the cubic through the nearer edge's vertices and their neighbours; "
+                         "third order along the boundary) or 'linear' (between the edge's two vertices: second "
+                         "order, and it shrinks a speed that varies like cos(phi) by (kappa ds)^2/12, so the "
+                         "cell crawls that much slower)", choices=("cubic", "linear")),
         "contour": Key("str", "cubic", "vertices of the zero contour the mesh is built on: 'cubic' (the root of "
                        "the cubic through four nodes along each grid edge, fourth order) or 'linear' (marching "
                        "squares' linear root, second order and biased inward on a convex cell)",

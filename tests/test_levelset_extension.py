@@ -1,5 +1,7 @@
-"""Closest-point extension of boundary values to the grid: exact for values linear along the boundary
-polygon and constant along normals; second order when the boundary is the contour of psi."""
+"""Closest-point extension of boundary values to the grid: exact for values linear (``"linear"``) or cubic
+(``"cubic"``) along the boundary polygon and constant along normals; on a circle, second order (linear, with
+the predicted amplitude loss of a ``cos`` value) or third order (cubic, no such loss) along the boundary, and
+second order when the boundary is the contour of psi."""
 
 from __future__ import annotations
 
@@ -32,10 +34,62 @@ def test_square_exact():
     q = np.array([[0.25, -0.3], [1.4, 0.5], [0.5, 1.2], [-0.1, 0.75], [0.5, 0.1]])
     # closest points: (0.25, 0) on side 0-1, (1, 0.5) on 1-2, (0.5, 1) on 2-3, (0, 0.75) on 3-0, (0.5, 0) on 0-1
     exact = [0.25, 2.0, 2.5, 1.5, 0.5]
-    assert np.allclose(closest_point_values(q, sq, v), exact, rtol=0, atol=1e-14)
+    assert np.allclose(closest_point_values(q, sq, v, "linear"), exact, rtol=0, atol=1e-14)
 
 
-def test_circle_band_second_order():
+def test_cubic_exact_for_a_cubic_in_chord_length():
+    """Values that are a cubic of the cumulative chord length along an open stretch of an uneven polygon are
+    read exactly at the foot points (queries off the edges along their normals, away from the wrap-around)."""
+    rng = np.random.default_rng(3)
+    th = np.sort(rng.uniform(0.0, 2 * np.pi, 60))
+    P = np.column_stack([np.cos(th), 0.6 * np.sin(th)])
+    tau = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    g = lambda x: 0.3 - 1.2 * x + 0.7 * x**2 - 0.25 * x**3  # noqa: E731
+    q, exact = [], []
+    for k in range(5, 50, 3):  # edges k -> k+1 with both outer neighbours inside the polynomial stretch
+        e = P[k + 1] - P[k]
+        u = rng.uniform(0.2, 0.8)
+        nrm = np.array([e[1], -e[0]]) / np.hypot(*e)  # outward for this counter-clockwise polygon
+        q.append(P[k] + u * e + 1e-3 * nrm)
+        exact.append(g(tau[k] + u * np.hypot(*e)))
+    got = closest_point_values(np.array(q), P, g(tau), "cubic")
+    assert np.allclose(got, exact, rtol=0, atol=1e-12), np.abs(got - np.array(exact)).max()
+
+
+@pytest.mark.parametrize("interpolation, order", [("linear", 2.0), ("cubic", 3.0)])
+def test_order_along_a_circle_and_the_amplitude_loss(interpolation, order):
+    """Vertices on a circle, the value ``cos(theta)``, queries on the circle: the value's error is second
+    (linear) or third (cubic) order in the vertex spacing. The linear rule shrinks the ``cos`` by
+    ``dtheta^2 / 12`` on average (the mean of ``t (1 - t) / 2``, ``t`` the fraction along an edge), so the
+    projection of the error on ``cos`` is ``-dtheta^2 / 24``: what slows a crawling cell. The cubic has no
+    such loss at second order."""
+    R = 0.4
+    a = np.random.default_rng(1).uniform(0.0, 2 * np.pi, 4000)
+    q = np.column_stack([R * np.cos(a), R * np.sin(a)])
+    Ns = [25, 50, 100, 200]
+    errs, bias = [], []
+    for N in Ns:
+        th = np.linspace(0.0, 2 * np.pi, N, endpoint=False) + 0.1
+        e = closest_point_values(q, np.column_stack([R * np.cos(th), R * np.sin(th)]), np.cos(th), interpolation) \
+            - np.cos(a)
+        errs.append(float(np.abs(e).max()))
+        bias.append(float(np.mean(e * np.cos(a))))
+    rate = -observed_rate(Ns, errs)
+    assert rate >= order - 0.2, f"{interpolation}: observed rate {rate:.2f}; errors {errs}"
+    predicted = np.array([-(2 * np.pi / N) ** 2 / 24 for N in Ns])
+    if interpolation == "linear":
+        # the predicted loss to its O(dtheta^4) remainder (measured: 1.3 % at N = 25, 1 % at 200)
+        assert np.allclose(bias, predicted, rtol=0.05), (bias, predicted)
+    else:
+        # measured 1.2 % of the linear loss at N = 25, 2e-4 at N = 200 (fourth order)
+        assert np.all(np.abs(bias) < 0.02 * np.abs(predicted)), (bias, predicted)
+
+
+@pytest.mark.parametrize("interpolation, table", [
+    ("linear", (7.437e-2, 2.211e-2, 5.795e-3, 1.501e-3)),
+    ("cubic", (8.559e-2, 2.240e-2, 5.824e-3, 1.501e-3)),
+])
+def test_circle_band_second_order(interpolation, table):
     errs = []
     for h in HS:
         g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h)
@@ -43,16 +97,16 @@ def test_circle_band_second_order():
         psi = circle_distance(X, Y, C0, 0.5)
         (p,) = zero_contours(psi, g)  # the boundary as the FE solver sees it
         vals = f(np.arctan2(p[:, 1] - C0[1], p[:, 0] - C0[0]))
-        V = extend_from_boundary(g, psi, p, vals, band=3)
+        V = extend_from_boundary(g, psi, p, vals, band=3, interpolation=interpolation)
         band = np.abs(psi) <= 3 * h
         assert np.all(V[~band] == 0.0)
         errs.append(float(np.max(np.abs(V - f(np.arctan2(Y - C0[1], X - C0[0])))[band])))
     rate = observed_rate(HS, errs)
-    # measured 2.0: the polygon's vertices are O(h^2) off the circle and the linear interpolation is O(h^2)
+    # measured 1.88 (linear), 1.94 (cubic): the marching-squares vertices are O(h^2) off the circle, and a
+    # node off the boundary projects onto the chord O(d h) away from its foot on the circle, for either rule
     assert rate >= 2.0 - 0.2, f"extension: observed rate {rate:.2f}; errors {errs}"
-    # the finest level against the fitted model of the measured table (this test's levels: 7.437e-2, 2.211e-2,
-    # 5.795e-3, 1.501e-3 at h = 0.1 ... 0.0125)
-    bound = table_bound(HS, (7.437e-2, 2.211e-2, 5.795e-3, 1.501e-3), HS[-1])
+    # the finest level against the fitted model of the measured table (this test's levels at h = 0.1 ... 0.0125)
+    bound = table_bound(HS, table, HS[-1])
     assert errs[-1] < bound, f"extension: finest error {errs[-1]:.2e}, bound {bound:.2e}"
 
 
@@ -62,9 +116,11 @@ def test_several_polygons_and_whole_grid():
     psi = np.minimum(circle_distance(X, Y, (-0.5, 0), 0.3), circle_distance(X, Y, (0.5, 0), 0.3))
     a, b = zero_contours(psi, g)
     V = extend_from_boundary(g, psi, [a, b], [np.full(len(a), 1.0), np.full(len(b), 2.0)])
-    # each node takes the value of the nearer circle (the grid's middle column, equidistant, left out)
+    # each node takes the value of the nearer circle (the grid's middle column, equidistant, left out); the
+    # cubic's four weights sum to 1 to round-off
     left, right = (1.0, 2.0) if a[:, 0].mean() < 0 else (2.0, 1.0)
-    assert np.all(V[X < -0.05] == left) and np.all(V[X > 0.05] == right)
+    assert np.allclose(V[X < -0.05], left, rtol=0, atol=1e-14)
+    assert np.allclose(V[X > 0.05], right, rtol=0, atol=1e-14)
 
 
 def test_bad_input():
@@ -79,11 +135,14 @@ def test_bad_input():
         extend_from_boundary(g, psi[:-1], sq, np.zeros(4))
     with pytest.raises(ValueError, match="non-finite"):
         extend_from_boundary(g, psi, sq, np.array([0, 1, np.nan, 0]))
+    with pytest.raises(ValueError, match="interpolation must be one of"):
+        extend_from_boundary(g, psi, sq, np.zeros(4), interpolation="quadratic")
 
 
-def _brute_force(q, polys, vals):
+def _brute_force(q, polys, vals, interpolation="linear"):
     """The closest-point rule by brute force: nearest vertex over all of them (numpy argmin), then the nearer
-    of its two edges, the value linear along it."""
+    of its two edges, the value linear along it, or the Lagrange cubic in chord length through the edge's
+    vertices and their outer neighbours."""
     pts = np.concatenate(polys)
     v = np.concatenate(vals)
     idx = [np.arange(len(p)) for p in polys]
@@ -92,14 +151,33 @@ def _brute_force(q, polys, vals):
     nxt = np.concatenate([o + (i + 1) % len(i) for o, i in zip(off, idx)])
     k = np.argmin(((q[:, None, :] - pts[None, :, :]) ** 2).sum(-1), axis=1)
     best_d, best_v = np.full(len(q), np.inf), v[k]
-    for other in (prv[k], nxt[k]):
+    ea, eb, eu = k.copy(), k.copy(), np.zeros(len(q))
+    for side, other in enumerate((prv[k], nxt[k])):
         e = pts[other] - pts[k]
         t = np.clip(((q - pts[k]) * e).sum(1) / (e * e).sum(1), 0.0, 1.0)
         d = ((pts[k] + t[:, None] * e - q) ** 2).sum(1)
         val = (1.0 - t) * v[k] + t * v[other]
-        best_v = np.where(d < best_d, val, best_v)
+        better = d < best_d
+        best_v = np.where(better, val, best_v)
         best_d = np.minimum(d, best_d)
-    return best_v
+        ea = np.where(better, other if side == 0 else k, ea)
+        eb = np.where(better, k if side == 0 else other, eb)
+        eu = np.where(better, 1.0 - t if side == 0 else t, eu)
+    if interpolation == "linear":
+        return best_v
+    nodes = [prv[ea], ea, eb, nxt[eb]]
+    length = lambda i, j: np.hypot(*(pts[j] - pts[i]).T)  # noqa: E731
+    l0, l1, l2 = length(nodes[0], ea), length(ea, eb), length(eb, nodes[3])
+    tau = [-l0, 0.0 * l1, l1, l1 + l2]
+    x = eu * l1
+    out = np.zeros(len(q))
+    for a in range(4):
+        w = np.ones(len(q))
+        for b in range(4):
+            if b != a:
+                w *= (x - tau[b]) / (tau[a] - tau[b])
+        out += w * v[nodes[a]]
+    return out
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -120,8 +198,11 @@ def test_closest_point_search_equals_brute_force(seed):
     X, Y = g.mesh()
     near = np.abs(np.hypot(X, Y) - 0.4) < 0.3
     q = np.concatenate([q, np.column_stack([X[near], Y[near]])])
-    got = closest_point_values(q, polys if len(polys) > 1 else polys[0], vals if len(vals) > 1 else vals[0])
-    assert np.array_equal(got, _brute_force(q, polys, vals))
+    args = (polys if len(polys) > 1 else polys[0], vals if len(vals) > 1 else vals[0])
+    assert np.array_equal(closest_point_values(q, *args, "linear"), _brute_force(q, polys, vals))
+    # the cubic: the same edge and fraction, the weights in another order of operations
+    ref = _brute_force(q, polys, vals, "cubic")
+    assert np.allclose(closest_point_values(q, *args), ref, rtol=0, atol=1e-11 * np.abs(ref).max())
 
 
 def _x_sweep_reference(q, pts, vals):
@@ -182,6 +263,10 @@ def test_search_keeps_the_x_sweeps_choice_on_ties(shape):
     q = np.column_stack([x0 + ii * h, y0 + jj * h])
     ref, ties = _x_sweep_reference(q, pts, vals)
     assert ties > 20, f"only {ties} exact ties: the case does not test the tie rule"
-    assert np.array_equal(closest_point_values(q, pts, vals), ref)
-    out = closest_on_nodes(mask, x0, y0, h, pts, vals, np.full(mask.shape, -7.0))
+    assert np.array_equal(closest_point_values(q, pts, vals, "linear"), ref)
+    out = closest_on_nodes(mask, x0, y0, h, pts, vals, np.full(mask.shape, -7.0), "linear")
     assert np.array_equal(out[ii, jj], ref) and np.all(out[~mask] == -7.0)
+    # the cubic read-out: the same vertex and edge, so the node kernel equals the query kernel bitwise
+    cub = closest_point_values(q, pts, vals)
+    out = closest_on_nodes(mask, x0, y0, h, pts, vals, np.full(mask.shape, -7.0))
+    assert np.array_equal(out[ii, jj], cub)

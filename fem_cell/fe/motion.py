@@ -1,7 +1,8 @@
 r"""The level-set stages of the FE step: extension of V_n, transport of psi, reinitialisation.
 
 * :meth:`LevelSetMotion.extend` -- the boundary speed to the grid nodes of the narrow band
-  (closest point, constant along the normal; :meth:`fem_cell.levelset.band.NarrowBand.extend`), 0 beyond;
+  (closest point, constant along the normal, read along the boundary by a cubic, ``method.fe.extension``;
+  :meth:`fem_cell.levelset.band.NarrowBand.extend`), 0 beyond;
 * :meth:`LevelSetMotion.move` -- ``psi^{n+1}``: Godunov (WENO5 or ENO2 one-sided differences,
   ``method.fe.transport``) + Heun for the explicit speed, then
   (``curvature = "semi-implicit"``) the curvature motion ``psi_t = C2 kappa |grad psi|`` by the
@@ -33,6 +34,7 @@ from numpy.typing import NDArray
 from ..levelset.advect import SCHEMES
 from ..levelset.band import Block, NarrowBand
 from ..levelset.contour import contour_set, refine_contour
+from ..levelset.extension import INTERPOLATIONS
 from ..levelset.grid import Grid
 from ..model import ModelParams
 from ..scene import SCHEMA
@@ -93,14 +95,21 @@ class LevelSetMotion:
         Move the curvature term by the semi-implicit step (else it is part of the extended speed).
     transport : {"weno5", "eno2"}
         The one-sided differences of the Godunov transport (:data:`fem_cell.levelset.advect.SCHEMES`).
+    extension : {"cubic", "linear"}
+        How :meth:`extend` reads the boundary values at the closest point
+        (:data:`fem_cell.levelset.extension.INTERPOLATIONS`).
     """
 
-    def __init__(self, params: ModelParams, semi_implicit: bool, transport: str = "eno2"):
+    def __init__(self, params: ModelParams, semi_implicit: bool, transport: str = "eno2",
+                 extension: str = "cubic"):
         if transport not in SCHEMES:
             raise ValueError(f"transport must be one of {SCHEMES}, got {transport!r}")
+        if extension not in INTERPOLATIONS:
+            raise ValueError(f"extension must be one of {INTERPOLATIONS}, got {extension!r}")
         self.params = params
         self.semi_implicit = bool(semi_implicit)
         self.transport = transport
+        self.extension = extension
         self._solvers: dict = {}  # the bands' implicit solvers, kept from step to step
 
     @property
@@ -115,7 +124,7 @@ class LevelSetMotion:
         band = self._band(grid)
         blk = band.block(psi)
         Vg = np.zeros(grid.shape)
-        Vg[blk.slices] = band.extend(psi, blk, points, values)
+        Vg[blk.slices] = band.extend(psi, blk, points, values, self.extension)
         return Vg
 
     def _band(self, grid: Grid) -> NarrowBand:

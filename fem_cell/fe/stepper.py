@@ -100,6 +100,7 @@ class FEOptions:
     transfer: str
     mesh_motion: str
     transport: str
+    extension: str
     contour: str
     reinit_area: str
 
@@ -221,7 +222,7 @@ class FEStepper:
         self.remesh_count = 0
         self.timer = StageTimer(STAGES)
         self.control = StepControl(o.cfl, self.h)
-        self.motion = LevelSetMotion(p, o.semi_implicit, o.transport)
+        self.motion = LevelSetMotion(p, o.semi_implicit, o.transport, o.extension)
         self.record: StepRecord | None = None
         self._loaded_contour = np.zeros((0, 2))  # the mesh contour of a checkpoint (load_state)
         self._newton_last: NewtonInfo | None = None

@@ -193,12 +193,14 @@ class NarrowBand:
             raise ValueError("NarrowBand.block: psi has no node in the band (no interface)")
         return Block(i0, i1, j0, j1).widened(self.margin, self.grid.shape)
 
-    def extend(self, psi: NDArray[np.float64], blk: Block, points, values) -> NDArray[np.float64]:
-        """Boundary values by the closest-point rule on the block's band nodes (widened by 3), 0 elsewhere."""
+    def extend(self, psi: NDArray[np.float64], blk: Block, points, values, interpolation: str = "cubic"
+               ) -> NDArray[np.float64]:
+        """Boundary values by the closest-point rule on the block's band nodes (widened by 3), 0 elsewhere
+        (``interpolation`` along the boundary: :func:`~fem_cell.levelset.extension.closest_point_values`)."""
         sub = psi[blk.slices]
         mask = _dilate(np.abs(sub) < self.limit, 3)
         g = blk.grid(self.grid)
-        return closest_on_nodes(mask, g.x0, g.y0, g.h, points, values, np.zeros(sub.shape))
+        return closest_on_nodes(mask, g.x0, g.y0, g.h, points, values, np.zeros(sub.shape), interpolation)
 
     def move(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], dt: float, C2: float = 0.0,
              transport: str = "eno2") -> NDArray[np.float64]:

@@ -4,9 +4,21 @@ The FE solver knows V_n at boundary points (the vertices of the polygon it
 meshed); the level set needs it at grid nodes. Each node in the band takes
 the value at its closest point on the boundary polygon: the nearest boundary
 vertex is found, the node is projected onto the two polygon edges at that
-vertex, and the value is interpolated linearly along the nearer edge. The
+vertex, and the value is read at the foot point along the nearer edge. The
 result is constant along the normals of the boundary (``grad V . n = 0``, the
-natural extension) and second order in the boundary spacing.
+natural extension).
+
+How the value is read along the edge matters for a moving cell. Linear
+interpolation between the edge's vertices (``interpolation="linear"``) is
+second order in the vertex spacing ``ds``, and its error has a sign: a value
+that varies along the boundary like ``cos(phi)`` (the protrusion term, which
+translates the cell) loses ``(kappa ds)^2 / 12`` of its amplitude on average,
+so the cell crawls slower by that fraction (at ``ds = h = 1/30`` on the paper's
+cell, 5e-4 of its speed: the flux-free circle's settled speed error, and most of
+the FE run's). The default, ``"cubic"``, is the Lagrange cubic through the edge's
+two vertices and their outer neighbours in chord length: the foot point on the
+chord is the curve's to ``O(ds^3)`` in arc length, and the value's error is
+third order on the boundary with no bias of that kind (``tests/test_levelset_extension.py``).
 
 The nearest vertex is found by a compiled sweep (numba) over the vertices
 sorted by x: from the query's x position outwards in both directions until
@@ -29,13 +41,24 @@ directly.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
 from .grid import Grid
 
-__all__ = ["extend_from_boundary", "closest_point_values", "closest_on_nodes"]
+__all__ = ["extend_from_boundary", "closest_point_values", "closest_on_nodes", "INTERPOLATIONS"]
+
+#: How the value is read along the boundary at the closest point: by the cubic through the nearer edge's
+#: two vertices and their outer neighbours, or linearly between the two.
+INTERPOLATIONS = ("cubic", "linear")
+
+
+def _check_interpolation(interpolation: str) -> None:
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"interpolation must be one of {INTERPOLATIONS}, got {interpolation!r}")
 
 
 def _as_polygons(points, values) -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -132,10 +155,13 @@ def _nearest(qx, qy, k, j0, j1, pts, xs, ys, order, yx, yy, yposx):  # pragma: n
 
 
 @njit(cache=True, inline="always")
-def _edge_value(qx, qy, k, pts, vals, prv, nxt):  # pragma: no cover - compiled
-    """The value at the closest point to ``(qx, qy)`` on the nearer of the two edges at vertex ``k``."""
+def _edge_value(qx, qy, k, pts, vals, prv, nxt, cubic):  # pragma: no cover - compiled
+    """The value at the closest point to ``(qx, qy)`` on the nearer of the two edges at vertex ``k``: linear
+    along it, or (``cubic``) the Lagrange cubic in chord length through its two vertices and their outer
+    neighbours (linear on a polygon of fewer than four vertices)."""
     ax, ay = pts[k, 0], pts[k, 1]
     best_d, best_v = np.inf, vals[k]
+    ea, eb, eu = k, k, 0.0  # the nearer edge ea -> eb = nxt[ea] and the foot's fraction along it
     for side in range(2):
         other = prv[k] if side == 0 else nxt[k]
         ex, ey = pts[other, 0] - ax, pts[other, 1] - ay
@@ -146,11 +172,28 @@ def _edge_value(qx, qy, k, pts, vals, prv, nxt):  # pragma: no cover - compiled
         d = rx * rx + ry * ry
         if d < best_d:
             best_d, best_v = d, (1.0 - t) * vals[k] + t * vals[other]
+            if side == 0:
+                ea, eb, eu = other, k, 1.0 - t
+            else:
+                ea, eb, eu = k, other, t
+    if cubic:
+        ep, en = prv[ea], nxt[eb]
+        if ep != eb and en != ea and ep != en:
+            l0 = math.hypot(pts[ea, 0] - pts[ep, 0], pts[ea, 1] - pts[ep, 1])
+            l1 = math.hypot(pts[eb, 0] - pts[ea, 0], pts[eb, 1] - pts[ea, 1])
+            l2 = math.hypot(pts[en, 0] - pts[eb, 0], pts[en, 1] - pts[eb, 1])
+            if l0 > 0 and l1 > 0 and l2 > 0:
+                tm, t1, t2 = -l0, l1, l1 + l2  # the nodes' chord-length positions, ea at 0
+                x = eu * l1
+                best_v = (vals[ep] * x * (x - t1) * (x - t2) / (tm * (tm - t1) * (tm - t2))
+                          - vals[ea] * (x - tm) * (x - t1) * (x - t2) / (tm * t1 * t2)
+                          + vals[eb] * (x - tm) * x * (x - t2) / (t1 * (t1 - tm) * (t1 - t2))
+                          + vals[en] * (x - tm) * x * (x - t1) / (t2 * (t2 - tm) * (t2 - t1)))
     return best_v
 
 
 @njit(cache=True)
-def _closest_kernel(q, pts, vals, prv, nxt, xs, ys, order, yx, yy, yposx):  # pragma: no cover - compiled
+def _closest_kernel(q, pts, vals, prv, nxt, xs, ys, order, yx, yy, yposx, cubic):  # pragma: no cover - compiled
     """For each query in turn: :func:`_nearest` (starting from the previous query's vertex: neighbouring
     nodes share it mostly, an early cut-off), then :func:`_edge_value`."""
     m = q.shape[0]
@@ -159,12 +202,12 @@ def _closest_kernel(q, pts, vals, prv, nxt, xs, ys, order, yx, yy, yposx):  # pr
     for i in range(m):
         qx, qy = q[i, 0], q[i, 1]
         k = _nearest(qx, qy, k, np.searchsorted(xs, qx), np.searchsorted(yy, qy), pts, xs, ys, order, yx, yy, yposx)
-        out[i] = _edge_value(qx, qy, k, pts, vals, prv, nxt)
+        out[i] = _edge_value(qx, qy, k, pts, vals, prv, nxt, cubic)
     return out
 
 
 @njit(cache=True)
-def _closest_on_nodes(mask, x0, y0, h, pts, vals, prv, nxt, xs, ys, order, yx, yy, yposx, out
+def _closest_on_nodes(mask, x0, y0, h, pts, vals, prv, nxt, xs, ys, order, yx, yy, yposx, out, cubic
                       ):  # pragma: no cover - compiled
     """:func:`_closest_kernel` at the nodes ``(x0 + i h, y0 + j h)`` where ``mask``, in C order, into ``out``
     (the queries of ``np.nonzero(mask)``, without building them; the sweeps' start positions walked from
@@ -179,7 +222,7 @@ def _closest_on_nodes(mask, x0, y0, h, pts, vals, prv, nxt, xs, ys, order, yx, y
                 qy = y0 + j * h
                 j1 = _advance(yy, qy, j1)
                 k = _nearest(qx, qy, k, j0, j1, pts, xs, ys, order, yx, yy, yposx)
-                out[i, j] = _edge_value(qx, qy, k, pts, vals, prv, nxt)
+                out[i, j] = _edge_value(qx, qy, k, pts, vals, prv, nxt, cubic)
 
 
 def _sorted_polygons(points, values):
@@ -194,29 +237,34 @@ def _sorted_polygons(points, values):
 
 
 def closest_on_nodes(mask: NDArray[np.bool_], x0: float, y0: float, h: float, points, values,
-                     out: NDArray[np.float64]) -> NDArray[np.float64]:
+                     out: NDArray[np.float64], interpolation: str = "cubic") -> NDArray[np.float64]:
     """:func:`closest_point_values` at the nodes ``(x0 + i h, y0 + j h)`` of a grid where ``mask`` is set,
     written into ``out`` (the other entries are left as they are); returns ``out``.
 
     The same values as ``closest_point_values`` of ``np.nonzero(mask)``'s nodes in that order, bitwise: the
     same compiled sweep, without the query array.
     """
+    _check_interpolation(interpolation)
     mask = np.ascontiguousarray(mask, dtype=bool)
     if out.shape != mask.shape:
         raise ValueError(f"out has shape {out.shape}, expected the mask's {mask.shape}")
-    _closest_on_nodes(mask, float(x0), float(y0), float(h), *_sorted_polygons(points, values), out)
+    _closest_on_nodes(mask, float(x0), float(y0), float(h), *_sorted_polygons(points, values), out,
+                      interpolation == "cubic")
     return out
 
 
-def closest_point_values(query: NDArray[np.float64], points, values) -> NDArray[np.float64]:
+def closest_point_values(query: NDArray[np.float64], points, values, interpolation: str = "cubic"
+                         ) -> NDArray[np.float64]:
     """Values at the closest points on closed boundary polygon(s) of arbitrary ``(M, 2)`` query points.
 
-    ``points`` is an ordered closed polygon ``(N, 2)`` (or a list of them)
-    with ``values`` ``(N,)`` (or a list); values are interpolated linearly
-    along the polygon edges.
+    ``points`` is an ordered closed polygon ``(N, 2)`` (or a list of them) with ``values`` ``(N,)`` (or a
+    list). ``interpolation`` (:data:`INTERPOLATIONS`): the value at the foot point on the nearer edge is the
+    cubic through the edge's vertices and their outer neighbours (``"cubic"``; a polygon of fewer than four
+    vertices is read linearly) or the linear interpolant of its two vertices (``"linear"``).
     """
+    _check_interpolation(interpolation)
     q = np.ascontiguousarray(np.asarray(query, dtype=float).reshape(-1, 2))
-    return _closest_kernel(q, *_sorted_polygons(points, values))
+    return _closest_kernel(q, *_sorted_polygons(points, values), interpolation == "cubic")
 
 
 def extend_from_boundary(
@@ -227,6 +275,7 @@ def extend_from_boundary(
     band: float | None = None,
     *,
     fill: float = 0.0,
+    interpolation: str = "cubic",
 ) -> NDArray[np.float64]:
     """Extend boundary values to the grid nodes by the closest-point rule.
 
@@ -244,6 +293,8 @@ def extend_from_boundary(
         are filled, the others get ``fill``. ``None`` (default) fills every node.
     fill : float
         Value outside the band.
+    interpolation : {"cubic", "linear"}
+        How the value is read along the boundary (:func:`closest_point_values`).
 
     Returns
     -------
@@ -261,5 +312,5 @@ def extend_from_boundary(
     X, Y = grid.mesh()
     q = np.column_stack([X[mask], Y[mask]])
     if len(q):
-        out[mask] = closest_point_values(q, points, values)
+        out[mask] = closest_point_values(q, points, values, interpolation)
     return out
