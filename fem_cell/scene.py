@@ -161,10 +161,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
                        "the cubic through four nodes along each grid edge, fourth order) or 'linear' (marching "
                        "squares' linear root, second order and biased inward on a convex cell)",
                        choices=("cubic", "linear")),
-        "reinit_area": Key("str", "subcell", "what the reinitialisation keeps: 'subcell' (the area of psi's "
-                           "piecewise linear interpolant; moves the zero set by O(h^2) where |grad psi| was not 1) "
-                           "or 'contour' (then a constant shift restores the area of the cubic-root contour's "
-                           "spline: the zero set's to O(h^4))", choices=("subcell", "contour")),
+        "reinit_area": Key("str", "contour", "what the reinitialisation keeps: 'contour' (a constant shift "
+                           "restores the area of the cubic-root contour's spline: the zero set's to O(h^4)) or "
+                           "'subcell' (the area of psi's piecewise linear interpolant; moves the zero set by "
+                           "O(h^2) where |grad psi| was not 1)", choices=("contour", "subcell")),
+        "curvature_order": Key("int", 4, "order of the central differences of the grid's kappa |grad psi| in "
+                               "the semi-implicit curvature motion: 4 or 2 (the second-order stencil moves the "
+                               "contour with a curvature about (kappa h)^2 / 6 too small)", choices=(4, 2)),
         "cfl": Key("float", 0.5, "advective CFL number of the level set", check=lambda c: 0 < c <= 1,
                    allowed="a number in (0, 1]"),
         "reinit_every": Key("int", 10, "reinitialise psi every J steps", check=lambda n: n >= 1,

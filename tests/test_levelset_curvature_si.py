@@ -180,8 +180,54 @@ def test_plane_is_a_fixed_point_and_moves_with_constant_speed():
         assert beyond(d) < bound, f"{d} cells from the edge: {beyond(d):.2e} >= {bound:.2e} (r = {r:.3f})"
 
 
+@pytest.mark.parametrize("order", [2, 4])
+def test_kappa_grad_norm_order_on_a_circle(order):
+    """``kappa |grad psi|`` of a signed distance to a circle (R = 0.4, centres at random sub-cell offsets), at
+    the nodes within h of it, against ``1 / r``: the observed order is the stencil's. The second-order stencil
+    errs low by ``c (kappa h)^2`` on average, c measured 0.16 at these levels: a contour that moves with it has
+    too little curvature, which shows in a settled cell's area and speed."""
+    from fem_cell.levelset.curvature_si import kappa_grad_norm
+
+    R, ns = 0.4, (20, 30, 40, 60)
+    rng = np.random.default_rng(0)
+    worst, mean = [], []
+    for n in ns:
+        h = 1.0 / n
+        g = Grid.from_extent((-1.0, 1.0, -1.0, 1.0), h)
+        X, Y = g.mesh()
+        w, m = 0.0, []
+        for _ in range(4):
+            cx, cy = rng.uniform(0.0, h, 2)
+            r = np.hypot(X - cx, Y - cy)
+            near = np.abs(r - R) < h
+            rel = kappa_grad_norm(r - R, h, order)[near] * r[near] - 1.0
+            w, m = max(w, float(np.abs(rel).max())), m + [float(rel.mean())]
+        worst.append(w)
+        mean.append(float(np.mean(m)))
+    rate = -observed_rate(ns, worst)
+    assert rate >= order - 0.2, f"order {order}: observed rate {rate:.2f}, errors {worst}"
+    if order == 2:
+        c = [-e / (h_ / R) ** 2 for e, h_ in zip(mean, (1.0 / n for n in ns))]
+        assert np.all((np.array(c) > 0.14) & (np.array(c) < 0.18)), f"mean deficit / (kappa h)^2: {c}"
+
+
+def test_fourth_order_curvature_keeps_a_plane_and_a_moving_plane():
+    """The five-point stencil with its oddly reflected ghosts: a plane's curvature term is 0 to round-off up to
+    the grid's edge, so a plane is a fixed point of the semi-implicit step and moves with a constant speed."""
+    g = Grid.from_extent((0.0, 1.0, 0.0, 1.0), 0.02)
+    X, Y = g.mesh()
+    psi = 0.6 * X - 0.8 * Y + 0.1
+    stepper = SemiImplicitCurvature(g, 0.0004, 1.0, order=4)
+    assert np.max(np.abs(stepper.step(psi) - psi)) < 1e-12
+    from fem_cell.levelset.curvature_si import kappa_grad_norm
+
+    assert np.max(np.abs(kappa_grad_norm(psi, g.h, 4))) < 1e-9
+
+
 def test_bad_input():
     g = Grid.from_extent((0.0, 1.0, 0.0, 1.0), 0.1)
+    with pytest.raises(ValueError, match="order must be one of"):
+        SemiImplicitCurvature(g, 0.1, 1.0, order=3)
     with pytest.raises(ValueError, match="dt"):
         SemiImplicitCurvature(g, 0.0, 1.0)
     with pytest.raises(ValueError, match="C2"):

@@ -5,8 +5,8 @@ r"""The level-set stages of the FE step: extension of V_n, transport of psi, rei
   :meth:`fem_cell.levelset.band.NarrowBand.extend`), 0 beyond;
 * :meth:`LevelSetMotion.move` -- ``psi^{n+1}``: Godunov (WENO5 or ENO2 one-sided differences,
   ``method.fe.transport``) + Heun for the explicit speed, then
-  (``curvature = "semi-implicit"``) the curvature motion ``psi_t = C2 kappa |grad psi|`` by the
-  semi-implicit step (:class:`fem_cell.levelset.curvature_si.SemiImplicitCurvature`); Lie
+  (``curvature = "semi-implicit"``) the curvature motion ``psi_t = C2 kappa |grad psi|`` (fourth-order
+  central differences, ``method.fe.curvature_order``) by the semi-implicit step (:class:`fem_cell.levelset.curvature_si.SemiImplicitCurvature`); Lie
   splitting of the two;
 * :meth:`LevelSetMotion.predict` / :meth:`LevelSetMotion.correct` -- the two stages of Heun's
   method for the whole coupled step (``method.fe.coupling = "second"``): the predictor moves psi^n
@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from ..levelset.advect import SCHEMES
 from ..levelset.band import Block, NarrowBand
 from ..levelset.contour import contour_set, refine_contour
+from ..levelset.curvature_si import KAPPA_ORDERS
 from ..levelset.extension import INTERPOLATIONS
 from ..levelset.grid import Grid
 from ..model import ModelParams
@@ -98,10 +99,15 @@ class LevelSetMotion:
     extension : {"cubic", "linear"}
         How :meth:`extend` reads the boundary values at the closest point
         (:data:`fem_cell.levelset.extension.INTERPOLATIONS`).
+    curvature_order : {4, 2}
+        The order of the central differences of the semi-implicit step's ``kappa |grad psi|``
+        (:func:`fem_cell.levelset.curvature_si.kappa_grad_norm`).
     """
 
     def __init__(self, params: ModelParams, semi_implicit: bool, transport: str = "eno2",
-                 extension: str = "cubic"):
+                 extension: str = "cubic", curvature_order: int = 4):
+        if curvature_order not in KAPPA_ORDERS:
+            raise ValueError(f"curvature_order must be one of {KAPPA_ORDERS}, got {curvature_order!r}")
         if transport not in SCHEMES:
             raise ValueError(f"transport must be one of {SCHEMES}, got {transport!r}")
         if extension not in INTERPOLATIONS:
@@ -110,6 +116,7 @@ class LevelSetMotion:
         self.semi_implicit = bool(semi_implicit)
         self.transport = transport
         self.extension = extension
+        self.curvature_order = int(curvature_order)
         self._solvers: dict = {}  # the bands' implicit solvers, kept from step to step
 
     @property
@@ -144,14 +151,14 @@ class LevelSetMotion:
         """
         band = self._band(grid)
         blk = band.block(psi)
-        return band.move(psi, blk, Vg[blk.slices], dt, self.C2, self.transport)
+        return band.move(psi, blk, Vg[blk.slices], dt, self.C2, self.transport, self.curvature_order)
 
     def _rate(self, band: NarrowBand, blk: Block, psi: NDArray[np.float64], Vg: NDArray[np.float64]
               ) -> NDArray[np.float64]:
         """The explicit rate, ``C2 kappa |grad psi| - Vg |grad psi|`` (semi-implicit) or ``-Vg |grad psi|``,
         on the whole grid: computed on the block, 0 beyond (flat psi, ``Vg = 0``)."""
         rate = np.zeros(band.grid.shape)
-        rate[blk.slices] = band.rate(psi, blk, Vg[blk.slices], self.C2, self.transport)
+        rate[blk.slices] = band.rate(psi, blk, Vg[blk.slices], self.C2, self.transport, self.curvature_order)
         return rate
 
     def predict(self, grid: Grid, psi: NDArray[np.float64], Vg: NDArray[np.float64], dt: float) -> Predicted:

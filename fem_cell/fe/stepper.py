@@ -103,6 +103,7 @@ class FEOptions:
     extension: str
     contour: str
     reinit_area: str
+    curvature_order: int
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "FEOptions":
@@ -222,7 +223,7 @@ class FEStepper:
         self.remesh_count = 0
         self.timer = StageTimer(STAGES)
         self.control = StepControl(o.cfl, self.h)
-        self.motion = LevelSetMotion(p, o.semi_implicit, o.transport, o.extension)
+        self.motion = LevelSetMotion(p, o.semi_implicit, o.transport, o.extension, o.curvature_order)
         self.record: StepRecord | None = None
         self._loaded_contour = np.zeros((0, 2))  # the mesh contour of a checkpoint (load_state)
         self._newton_last: NewtonInfo | None = None

@@ -203,26 +203,28 @@ class NarrowBand:
         return closest_on_nodes(mask, g.x0, g.y0, g.h, points, values, np.zeros(sub.shape), interpolation)
 
     def move(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], dt: float, C2: float = 0.0,
-             transport: str = "eno2") -> NDArray[np.float64]:
+             transport: str = "eno2", curvature_order: int = 2) -> NDArray[np.float64]:
         """psi after one step of ``psi_t + V |grad psi| = 0`` (``V`` on the block, from :meth:`extend`), then
         the curvature motion ``psi_t = C2 kappa |grad psi|`` (semi-implicit) when ``C2 > 0`` (Lie splitting).
 
-        ``transport``: the scheme of :func:`~fem_cell.levelset.advect.advect_normal`. Returns a new array;
-        outside ``blk`` it is ``psi`` (clamped).
+        ``transport``: the scheme of :func:`~fem_cell.levelset.advect.advect_normal`; ``curvature_order``: of
+        :func:`~fem_cell.levelset.curvature_si.kappa_grad_norm`. Returns a new array; outside ``blk`` it is
+        ``psi`` (clamped).
         """
         moved = advect_normal(psi[blk.slices], V, self.grid.h, dt, transport)
         if C2 > 0.0:
             outer = self.implicit_block(blk, dt, C2)
             work = psi[outer.slices].copy()
             work[blk.inner(outer)] = moved
-            si = SemiImplicitCurvature(outer.grid(self.grid), dt, C2, solver=self.solver(outer.shape, dt * C2))
+            si = SemiImplicitCurvature(outer.grid(self.grid), dt, C2, solver=self.solver(outer.shape, dt * C2),
+                                       order=curvature_order)
             moved = si.step(work, None)[blk.inner(outer)]
         out = psi.copy()
         out[blk.slices] = moved
         return out
 
     def rate(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], C2: float = 0.0,
-             transport: str = "eno2") -> NDArray[np.float64]:
+             transport: str = "eno2", curvature_order: int = 2) -> NDArray[np.float64]:
         """The explicit rate ``C2 kappa |grad psi| - V |grad psi|`` on the block (``V`` on the block).
 
         Outside the block the whole grid's rate is 0: psi is flat there (``kappa |grad psi| = 0``) and
@@ -232,7 +234,7 @@ class NarrowBand:
         sub = psi[blk.slices]
         g = godunov_norm(sub, V, self.grid.h, transport, moving=True)
         if C2 > 0.0:
-            return C2 * kappa_grad_norm(sub, self.grid.h) - V * g
+            return C2 * kappa_grad_norm(sub, self.grid.h, curvature_order) - V * g
         return -V * g
 
     def implicit_block(self, blk: Block, dt: float, C2: float) -> Block:

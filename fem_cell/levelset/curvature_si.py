@@ -53,7 +53,7 @@ from scipy.fft import dst, idst
 from .advect import godunov_norm
 from .grid import Grid
 
-__all__ = ["SemiImplicitCurvature", "HelmholtzSolver", "laplacian_matrix", "kappa_grad_norm"]
+__all__ = ["SemiImplicitCurvature", "HelmholtzSolver", "laplacian_matrix", "kappa_grad_norm", "KAPPA_ORDERS"]
 
 
 def _second_difference_1d(n: int, h: float) -> sp.csr_matrix:
@@ -98,12 +98,59 @@ def _kappa_grad_norm_padded(p, h, out):  # pragma: no cover - compiled
             out[i, j] = out[i, j] / g2[i, j] if g2[i, j] > tol else 0.0
 
 
-def kappa_grad_norm(psi: NDArray[np.float64], h: float) -> NDArray[np.float64]:
-    """``kappa |grad psi|`` by central differences (0 where ``grad psi = 0``), linear ghosts at the edge."""
-    from .geometry import _pad_linear
+@njit(cache=True)
+def _kappa_grad_norm_padded4(p, h, out):  # pragma: no cover - compiled
+    """``kappa |grad psi|`` from psi with two rings of ghosts, by fourth-order central differences
+    (five points along each axis; ``psi_xy`` the product of the two five-point first differences)."""
+    nx, ny = out.shape
+    w = np.array([1.0, -8.0, 0.0, 8.0, -1.0])
+    g2 = np.empty((nx, ny))
+    total = 0.0
+    for i in range(nx):
+        for j in range(ny):
+            a, b = i + 2, j + 2
+            c = p[a, b]
+            px = (8.0 * (p[a + 1, b] - p[a - 1, b]) - (p[a + 2, b] - p[a - 2, b])) / (12.0 * h)
+            py = (8.0 * (p[a, b + 1] - p[a, b - 1]) - (p[a, b + 2] - p[a, b - 2])) / (12.0 * h)
+            pxx = (16.0 * (p[a + 1, b] + p[a - 1, b]) - (p[a + 2, b] + p[a - 2, b]) - 30.0 * c) / (12.0 * h**2)
+            pyy = (16.0 * (p[a, b + 1] + p[a, b - 1]) - (p[a, b + 2] + p[a, b - 2]) - 30.0 * c) / (12.0 * h**2)
+            pxy = 0.0
+            for k in (0, 1, 3, 4):
+                for m in (0, 1, 3, 4):
+                    pxy += w[k] * w[m] * p[a + k - 2, b + m - 2]
+            pxy /= 144.0 * h**2
+            q = px * px + py * py
+            g2[i, j] = q
+            total += q
+            out[i, j] = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
+    tol = 1e-12 * max(total / (nx * ny), 1e-300)
+    for i in range(nx):
+        for j in range(ny):
+            out[i, j] = out[i, j] / g2[i, j] if g2[i, j] > tol else 0.0
 
+
+#: The orders of :func:`kappa_grad_norm`'s central differences.
+KAPPA_ORDERS = (2, 4)
+
+
+def kappa_grad_norm(psi: NDArray[np.float64], h: float, order: int = 2) -> NDArray[np.float64]:
+    """``kappa |grad psi|`` by central differences (0 where ``grad psi = 0``), linear ghosts at the edge.
+
+    ``order`` 2: three-point differences (one ring of linearly extrapolated ghosts); 4: five-point
+    differences (two rings, psi reflected oddly about the edge node, which continues a linear psi). On a
+    signed distance to a circle of curvature ``kappa`` the second-order term is ``kappa`` times
+    ``1 - c (kappa h)^2`` at the nodes next to it, ``c`` about 0.16 averaged over the circle's position; the
+    fourth-order one removes that (``tests/test_levelset_curvature_si.py``).
+    """
+    if order not in KAPPA_ORDERS:
+        raise ValueError(f"order must be one of {KAPPA_ORDERS}, got {order!r}")
     psi = np.asarray(psi, dtype=float)
     out = np.empty(psi.shape)
+    if order == 4:
+        _kappa_grad_norm_padded4(np.pad(psi, 2, mode="reflect", reflect_type="odd"), float(h), out)
+        return out
+    from .geometry import _pad_linear
+
     _kappa_grad_norm_padded(_pad_linear(psi), float(h), out)
     return out
 
@@ -251,10 +298,16 @@ class SemiImplicitCurvature:
     solver : HelmholtzSolver, optional
         The solver of ``(I - dt C2 L) u = f`` on this grid, when the caller keeps one from step to step
         (:meth:`fem_cell.levelset.band.NarrowBand.solver`); built here otherwise.
+    order : {2, 4}
+        The central differences of the explicit ``kappa |grad psi|`` (:func:`kappa_grad_norm`); the
+        preconditioner keeps the five-point ``L``.
     """
 
     def __init__(self, grid: Grid, dt: float, C2: float, stages: int = 2, scheme: str = "heun",
-                 solver: HelmholtzSolver | None = None):
+                 solver: HelmholtzSolver | None = None, order: int = 2):
+        if order not in KAPPA_ORDERS:
+            raise ValueError(f"order must be one of {KAPPA_ORDERS}, got {order!r}")
+        self.order = int(order)
         if not dt > 0.0:
             raise ValueError(f"dt must be positive, got {dt!r}")
         if not C2 >= 0.0:
@@ -278,7 +331,7 @@ class SemiImplicitCurvature:
         ``transport``: the one-sided differences of the Godunov term (:data:`~fem_cell.levelset.advect.SCHEMES`).
         """
         g = self.grid
-        rhs = self.C2 * kappa_grad_norm(psi, g.h)
+        rhs = self.C2 * kappa_grad_norm(psi, g.h, self.order)
         if V_rest is not None:
             v = np.broadcast_to(np.asarray(V_rest, dtype=float), g.shape)
             rhs = rhs - v * godunov_norm(psi, v, g.h, transport, moving=True)
