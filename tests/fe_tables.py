@@ -26,7 +26,7 @@ TABLES = {
     # fem_cell.fe.verify.TIME_DTS at each h: the largest |R difference| between consecutive dt (grid-scale noise,
     # not converging in h), and |err R|, |err xc| against the ODE at the finest dt (the spatial error, O(h^2))
     "flux-free circle dt ladder": ((1 / 15, 1 / 20, 1 / 30, 1 / 45), {
-        "dR_max": (5.353e-05, 4.131e-05, 2.950e-05, 4.986e-05),
-        "err_R": (1.043e-05, 3.178e-05, 5.947e-06, 1.506e-07),
-        "err_xc": (2.914e-04, 2.673e-04, 1.190e-04, 5.368e-05)}),
+        "dR_max": (4.646e-05, 3.997e-05, 2.760e-05, 3.976e-05),
+        "err_R": (7.749e-05, 4.070e-05, 1.093e-05, 2.175e-06),
+        "err_xc": (4.081e-05, 1.116e-05, 4.789e-06, 1.713e-06)}),
 }

@@ -66,8 +66,8 @@ def test_heun_stages_on_the_block_equal_the_whole_grid_in_the_band(semi_implicit
     Vs = motion.extend(g, pred.psi, *speed(pred.psi))
     out = motion.correct(g, psi, pred, Vs)
 
-    # the whole-grid stages, with the same extended speeds
-    si = SemiImplicitCurvature(g, dt, 1.0)
+    # the whole-grid stages, with the same extended speeds and curvature stencil
+    si = SemiImplicitCurvature(g, dt, 1.0, order=motion.curvature_order)
     if semi_implicit:
         rate0 = si.explicit_rhs(psi, Vg, "weno5")
         star = psi + si.solve(dt * rate0)

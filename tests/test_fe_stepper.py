@@ -103,19 +103,20 @@ def test_flux_free_circle_follows_the_ode():
     """terms without "flux": the circle stays a circle with R' = A - C2/R, xc' = B (b not solved).
 
     dt = cfl h / max|V|, boundary sampled at 1.5 h; R from the area of the boundary spline. With the paper's
-    level set (ENO2 transport, linear contour roots) xc converges at second order (measured 1.84 over these
-    levels) and R faster (3.3). The default level set (WENO5, cubic contour roots) errs less in xc at every
-    level, but its errors are not monotone in h (the transport error is no longer the largest), and R stays at
-    4-6e-5 (0.01 % of R) from h = 1/18 on. Each is bounded at every level by the fitted model of its own
-    table (docs/fe_solver.md: ``python -m fem_cell.fe.verify --circle-only --quick [--paper-level-set]``,
-    h = 1/12 ... 1/60)."""
+    level set (ENO2 transport, linear contour roots, the speed read linearly along the boundary, three-point
+    curvature, the sub-cell area reinitialisation) xc converges at second order (measured 1.84 over these
+    levels) and R faster (3.3). The default level set errs less than that from h = 1/27 on, but its errors are
+    not monotone in h (R 1.0e-5 ... 5.7e-5, xc 1.6e-5 ... 1.2e-4 over h = 1/27 ... 1/60; at h = 1/12 and 1/18
+    it errs more in xc, up to 3.4x, a time error at cfl 0.5 that the linear read-out's slowing offset). Each is
+    bounded at every level by the fitted model of its own table (docs/fe_solver.md: ``python -m
+    fem_cell.fe.verify --circle-only --quick [--paper-level-set]``, h = 1/12 ... 1/60)."""
     hs = [1 / 18, 1 / 27, 1 / 40, 1 / 60]
     table_h = (1 / 12, 1 / 18, 1 / 27, 1 / 40, 1 / 60)
     tables = {  # level set: (err R, err xc) columns
         "paper": ((1.727e-03, 7.314e-04, 2.140e-04, 5.431e-05, 1.273e-05),
                   (4.091e-04, 3.962e-04, 2.979e-04, 1.903e-04, 3.991e-05)),
-        "default": ((1.042e-04, 4.986e-05, 5.680e-05, 5.560e-05, 3.778e-05),
-                    (1.988e-04, 2.521e-04, 2.466e-04, 1.670e-04, 2.775e-05)),
+        "default": ((9.181e-04, 3.086e-04, 1.030e-05, 5.663e-05, 3.619e-05),
+                    (1.404e-03, 5.273e-04, 1.161e-04, 1.596e-05, 4.001e-05)),
     }
     for name, fe in (("paper", PAPER_LEVEL_SET), ("default", None)):
         res = [flux_free_circle_errors(h, T=0.2, fe=fe) for h in hs]

@@ -434,7 +434,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="only the run-time balances of the pipeline with b against h (the FE stepper tests' bounds)")
     ap.add_argument("--disks", action="store_true", help="only the disk tables (at rest, and shrinking)")
     ap.add_argument("--paper-level-set", action="store_true",
-                    help="the flux-free circle with the paper's level set (ENO2 transport, linear contour roots)")
+                    help="the flux-free circle with the paper's level set (ENO2 transport, linear contour roots, "
+                         "linear extension, three-point curvature, sub-cell area reinitialisation)")
     args = ap.parse_args(argv)
     if args.balances:
         print(balance_tables())
@@ -469,8 +470,11 @@ def main(argv: list[str] | None = None) -> None:
         print()
 
 
-#: The ``[method.fe]`` keys of the paper's level set: ENO2 transport, marching squares' linear contour roots.
-PAPER_LEVEL_SET = {"transport": "eno2", "contour": "linear"}
+#: The ``[method.fe]`` keys of the paper's level set: ENO2 transport, marching squares' linear contour roots,
+#: and the second-order pieces around them (the speed read linearly along the boundary, three-point
+#: curvature differences, the reinitialisation that keeps the sub-cell area).
+PAPER_LEVEL_SET = {"transport": "eno2", "contour": "linear", "extension": "linear", "curvature_order": 2,
+                   "reinit_area": "subcell"}
 
 
 def flux_free_table(quick: bool = False, fe: dict | None = None) -> None:

@@ -235,14 +235,23 @@ def settled_families(quick: bool = False) -> list[tuple[str, str, float, dict[st
                      fe("second", h, 0.75, mesh_motion="ale")))
     rows.append(("FE P1 second order, cfl 1, moving mesh (ale)", "fe", 1 / 30, fe("second", 1 / 30, 1.0,
                                                                                   mesh_motion="ale")))
+    # the default at half its step: where the spatial error is left alone
+    for h in (1 / 20, 1 / 30, 1 / 40):
+        rows.append(("FE P1 second order, cfl 0.25, moving mesh (ale)", "fe", h,
+                     fe("second", h, 0.25, mesh_motion="ale")))
+    # the default with the level set's second-order pieces: the speed read linearly along the boundary,
+    # three-point curvature differences, the reinitialisation that keeps the sub-cell area
+    rows.append(("FE P1 second order, ale, linear extension + 3-point curvature + subcell area", "fe", 1 / 30,
+                 fe("second", 1 / 30, 0.5, mesh_motion="ale", extension="linear", curvature_order=2,
+                    reinit_area="subcell")))
     # b moved to each new mesh by plain P1 evaluation instead of the gradient-recovered one
     rows.append(("FE P1 second order, plain P1 transfer", "fe", 1 / 30,
                  fe("second", 1 / 30, 0.5, transfer="interpolate")))
     # the level set of the paper (ENO2 transport, linear contour roots) under the same FE step
     rows.append(("FE P1 second order, ENO2 + linear contour", "fe", 1 / 30,
                  fe("second", 1 / 30, 0.5, transport="eno2", contour="linear")))
-    rows.append(("FE P1 second order, reinit keeps the contour area", "fe", 1 / 30,
-                 fe("second", 1 / 30, 0.5, reinit_area="contour")))
+    rows.append(("FE P1 second order, reinit keeps the subcell area", "fe", 1 / 30,
+                 fe("second", 1 / 30, 0.5, reinit_area="subcell")))
     for cfl in (0.5, 0.25):
         rows.append(("FE P2 curved second order, h = 1/30", "fe", 1 / 30, fe("second", 1 / 30, cfl, degree=2)))
     for h in (1 / 15, 1 / 30, 1 / 45):
