@@ -12,6 +12,12 @@ Run::
         "grid.h=1/45,method.fe.mesh_size=0.05,method.fe.reinit_area=contour"
     .venv/bin/python benchmarks/settled_error.py --grad-psi ""
     .venv/bin/python benchmarks/settled_error.py --band 8 ""     # the defaults with an 8-cell band
+    .venv/bin/python benchmarks/settled_error.py --sensitivity model.C2=1.001   # the fixed point's response
+
+``--flux-free`` runs the same settings without the flux term and measures them against the exact
+translating circle, a check of the level set and the coupling that involves no b and no fixed point.
+``--sensitivity KEY=VALUE`` prints instead how the fixed point itself (the reference) moves when one model
+key changes: what an error of that size in a term of V_n does to the settled state.
 """
 
 from __future__ import annotations
@@ -40,10 +46,30 @@ def _settings(spec: str) -> dict:
     return out
 
 
-def settled_rows(specs: list[str], out: Path) -> str:
-    """The markdown table of the runs of ``specs``."""
+def flux_free_reference(base) -> dict[str, float]:
+    """The flux-free circle's settled state: the radius R* with ``A(2 pi R*) = C2 / R*`` (stable: ``dR/dt``
+    falls with R there), translating at ``B(2 pi R*)``."""
+    import math
+
+    from scipy.optimize import brentq
+
+    from fem_cell.model import protrusion_coefficients
+
+    p = base.params
+    R = brentq(lambda r: protrusion_coefficients(p, 2 * math.pi * r)[0] - p.C2 / r, 0.05, 5.0, xtol=1e-14)
+    return {"area": math.pi * R**2, "perimeter": 2 * math.pi * R,
+            "speed": protrusion_coefficients(p, 2 * math.pi * R)[1]}
+
+
+def settled_rows(specs: list[str], out: Path, flux_free: bool = False) -> str:
+    """The markdown table of the runs of ``specs`` (``flux_free``: without the flux term, against the exact
+    translating circle)."""
     base = wp.settled_scene(load_scene("demos/scenes/circle.toml", []))
-    ref = wp._traveling_reference(base, out, quick=False)
+    if flux_free:
+        base = base.with_changes(**{"model.terms": ["protrusion", "curvature"]})
+        ref = flux_free_reference(base)
+    else:
+        ref = wp._traveling_reference(base, out, quick=False)
     warm_up(base, out / "warm-up", [_settings(spec) for spec in specs])  # no compilation in the timed runs
     lines = ["| settings | steps | CPU s | area | perimeter | speed | max |", "|---|---|---|---|---|---|---|"]
     for i, spec in enumerate(specs):
@@ -58,6 +84,16 @@ def settled_rows(specs: list[str], out: Path) -> str:
                      + f" | {100 * max(abs(v) for v in err.values()):.3f} % |")
         print(lines[-1], flush=True)
     return "\n".join(lines)
+
+
+def sensitivity(override: str, out: Path) -> str:
+    """The fixed point with one scene override, relative to the study's reference."""
+    base = wp.settled_scene(load_scene("demos/scenes/circle.toml", []))
+    ref = wp._traveling_reference(base, out / "reference", quick=False)
+    key, value = parse_override(override)
+    moved = wp._traveling_reference(base.with_changes(**{key: value}), out / "changed", quick=False)
+    return (f"| fixed point with {override} | " + " | ".join(f"{100 * (moved[q] / ref[q] - 1):+.4f} %"
+                                                          for q in wp.SETTLED_QUANTITIES) + " |")
 
 
 def set_band(cells: float) -> None:
@@ -88,13 +124,23 @@ def grad_psi_cycle(spec: str) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("specs", nargs="+", help='comma-separated scene overrides per run ("" = the defaults)')
+    ap.add_argument("specs", nargs="*", help='comma-separated scene overrides per run ("" = the defaults)')
     ap.add_argument("--out", type=Path, default=None, help="run folder (default: a temporary one)")
     ap.add_argument("--grad-psi", action="store_true", help="|grad psi| over two reinitialisation cycles")
     ap.add_argument("--band", type=float, default=None,
                     help="the level set's band half-width in cells for every run (fem_cell.fe.motion.REINIT_BAND, "
                          "a constant of the method, not a scene key; default: the code's)")
+    ap.add_argument("--flux-free", action="store_true",
+                    help="the runs without the flux term, against the exact translating circle (no b, no fixed point)")
+    ap.add_argument("--sensitivity", metavar="KEY=VALUE", default=None,
+                    help="how the fixed point moves with one model key changed (no runs)")
     args = ap.parse_args(argv)
+    if args.sensitivity is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            print(sensitivity(args.sensitivity, Path(tmp)))
+        return
+    if not args.specs:
+        ap.error('give at least one setting ("" for the defaults), or --sensitivity KEY=VALUE')
     if args.band is not None:
         if not args.band >= 6:
             ap.error(f"--band must be at least 6 cells (the WENO5 stencils and the extension's dilation), "
@@ -105,10 +151,10 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.out is None:
         with tempfile.TemporaryDirectory() as tmp:
-            print(settled_rows(args.specs, Path(tmp)))
+            print(settled_rows(args.specs, Path(tmp), args.flux_free))
     else:
         args.out.mkdir(parents=True, exist_ok=True)
-        print(settled_rows(args.specs, args.out))
+        print(settled_rows(args.specs, args.out, args.flux_free))
 
 
 if __name__ == "__main__":
