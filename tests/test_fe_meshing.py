@@ -81,6 +81,60 @@ def test_resample_bad_size():
         resample_polygon(circle(0.5), -1.0)
 
 
+def _resample_numpy(polygon, size, min_points=12, thin=0.0):
+    """resample_polygon as first written, in numpy (the code its compiled passes replaced): the reference for
+    their values. Returns the samples, the length and the arc-length spline's coefficients."""
+    from fem_cell.fe.spline import PeriodicSpline
+
+    pts = np.asarray(polygon, dtype=float)
+    if np.allclose(pts[0], pts[-1]):
+        pts = pts[:-1]
+    if polygon_area(pts) < 0:
+        pts = pts[::-1]
+    chord = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
+    pts = pts[chord > 1e-12 * max(chord.max(), 1e-300)]
+    if thin > 0 and len(pts) > 6:
+        close = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) < thin
+        close[0] = False
+        if (~close).sum() >= 6:
+            pts = pts[~close]
+    chord = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
+    u = np.concatenate([[0.0], np.cumsum(chord)])
+    sp_u = PeriodicSpline.interpolate(u, np.vstack([pts, pts[:1]]))
+    uf = np.linspace(0.0, u[-1], 8 * len(pts) + 1)
+    speed = np.linalg.norm(sp_u(uf, 1), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uf))])
+    m = max(min_points, int(math.ceil(s[-1] / size)))
+    s_targets = np.linspace(0.0, s[-1], 2 * m + 1)[:-1]
+    samples = sp_u(np.interp(s_targets, s, uf))
+    spline = PeriodicSpline.interpolate(np.concatenate([s_targets, [s[-1]]]), np.vstack([samples, samples[:1]]))
+    return samples, s[-1], spline.c
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_resample_compiled_passes_equal_the_numpy_form(seed):
+    """resample_polygon's compiled vertex clean-up and arc length give the numpy form's samples, length and
+    spline, bitwise: random star-shaped polygons either way round, with repeated vertices, close pairs (the
+    thinning), a repeated closing point."""
+    rng = np.random.default_rng(seed)
+    for k in range(40):
+        n = int(rng.integers(8, 200))
+        th = np.sort(rng.uniform(0, 2 * np.pi, n))
+        r = 0.5 * (1 + 0.3 * np.sin(3 * th + rng.uniform(0, 6)))
+        p = np.c_[r * np.cos(th), r * np.sin(th)]
+        p[2] = p[1]
+        p[5] = p[4] + rng.uniform(1e-5, 1e-2, 2)
+        if k % 2:
+            p = p[::-1]
+        if k % 3 == 0:
+            p = np.vstack([p, p[:1]])
+        size, thin = rng.uniform(0.01, 0.2), [0.0, 0.005, 0.02][k % 3]
+        rb = resample_polygon(p, size, thin=thin)
+        samples, length, c = _resample_numpy(p, size, thin=thin)
+        assert np.array_equal(rb.points, samples[0::2]) and np.array_equal(rb.midpoints, samples[1::2])
+        assert rb.length == length and np.array_equal(rb.spline.c, c)
+
+
 def test_mesh_straight_area_is_polygon_area():
     cm = mesh_polygon(shape_polygon("peanut", 800), 0.05)
     from dolfinx import fem

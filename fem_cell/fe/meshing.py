@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from . import dolfinx_compat as compat
@@ -117,11 +118,87 @@ class CellMesh(NamedTuple):
         return self.mesh.topology.index_map(2).size_local
 
 
+def _allclose_point(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    """``np.allclose(a, b)`` of two points (its tolerances, equal infinities close, NaN not), without the
+    array machinery."""
+    return all(x == y or abs(x - y) <= 1e-8 + 1e-5 * abs(y) for x, y in zip(a.tolist(), b.tolist()))
+
+
+@njit(cache=True)
+def _chords(pts):  # pragma: no cover - compiled
+    """``|p_{k+1} - p_k|`` around the closed polygon (the last to the first), as ``np.linalg.norm`` of the
+    differences."""
+    n = pts.shape[0]
+    out = np.empty(n)
+    for k in range(n):
+        q = k + 1 if k + 1 < n else 0
+        dx, dy = pts[q, 0] - pts[k, 0], pts[q, 1] - pts[k, 1]
+        out[k] = math.sqrt(dx * dx + dy * dy)
+    return out
+
+
+@njit(cache=True)
+def _fit_vertices(pts, thin):  # pragma: no cover - compiled
+    """The vertices :func:`resample_polygon` fits: counter-clockwise, repeated vertices dropped, a vertex
+    within ``thin`` of its predecessor dropped (when 6 stay); returns them closed (the first repeated) and
+    their chord-length parameter. The operations of the numpy form, so the same values."""
+    n = pts.shape[0]
+    area2 = 0.0  # the sign of the shoelace sum: the orientation
+    for k in range(n):
+        q = k + 1 if k + 1 < n else 0
+        area2 += pts[k, 0] * pts[q, 1] - pts[q, 0] * pts[k, 1]
+    if area2 < 0.0:
+        pts = pts[::-1]
+    chord = _chords(pts)
+    cut = 1e-12 * max(chord.max(), 1e-300)
+    pts = pts[chord > cut]
+    n = pts.shape[0]
+    if n == 0:  # all vertices the same point
+        return np.empty((0, 2)), np.zeros(1)
+    if thin > 0 and n > 6:
+        keep = np.empty(n, np.bool_)
+        for k in range(n):
+            dx, dy = pts[k, 0] - pts[k - 1, 0], pts[k, 1] - pts[k - 1, 1]  # k - 1 = -1: the last
+            keep[k] = k == 0 or not math.sqrt(dx * dx + dy * dy) < thin
+        if keep.sum() >= 6:
+            pts = pts[keep]
+    n = pts.shape[0]
+    chord = _chords(pts)
+    u = np.empty(n + 1)
+    u[0] = 0.0
+    acc = 0.0
+    for k in range(n):
+        acc = chord[k] if k == 0 else acc + chord[k]
+        u[k + 1] = acc
+    closed = np.empty((n + 1, 2))
+    closed[:n] = pts
+    closed[n] = pts[0]
+    return closed, u
+
+
+@njit(cache=True)
+def _arc_length(d, uf):  # pragma: no cover - compiled
+    """The trapezoid-rule arc length ``s(uf)`` from the spline's derivative ``d`` at ``uf`` (the operations of
+    ``cumsum(0.5 (|d_{k+1}| + |d_k|) diff(uf))``)."""
+    n = uf.shape[0]
+    s = np.empty(n)
+    s[0] = 0.0
+    prev = math.sqrt(d[0, 0] * d[0, 0] + d[0, 1] * d[0, 1])
+    acc = 0.0
+    for k in range(n - 1):
+        cur = math.sqrt(d[k + 1, 0] * d[k + 1, 0] + d[k + 1, 1] * d[k + 1, 1])
+        t = 0.5 * (cur + prev) * (uf[k + 1] - uf[k])
+        acc = t if k == 0 else acc + t
+        s[k + 1] = acc
+        prev = cur
+    return s
+
+
 def _check_polygon(polygon: ArrayLike, name: str = "polygon") -> NDArray[np.float64]:
     pts = np.asarray(polygon, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError(f"{name} must be an (N, 2) array of points, got shape {pts.shape}")
-    if len(pts) >= 2 and np.allclose(pts[0], pts[-1]):
+    if len(pts) >= 2 and _allclose_point(pts[0], pts[-1]):
         pts = pts[:-1]
     if len(pts) < 3:
         raise ValueError(f"{name} needs at least 3 distinct vertices, got {len(pts)}")
@@ -157,41 +234,30 @@ def resample_polygon(polygon: ArrayLike, size: float, min_points: int = 12, thin
     if not (size > 0 and math.isfinite(size)):
         raise ValueError(f"size must be a positive number, got {size}")
     pts = _check_polygon(polygon)
-    if polygon_area(pts) < 0:
-        pts = pts[::-1]
-    # Drop repeated vertices (zero chords break the chord-length parameter).
-    chord = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
-    keep = chord > 1e-12 * max(chord.max(), 1e-300)
-    pts = pts[keep]
-    if thin > 0 and len(pts) > 6:
-        # one vectorised pass: drop a vertex that follows its predecessor within `thin`
-        # (isolated close pairs are what marching squares makes)
-        gap = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1)
-        close = gap < thin
-        close[0] = False
-        if (~close).sum() >= 6:
-            pts = pts[~close]
-    chord = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
-    if len(pts) < 3:
+    # Counter-clockwise; repeated vertices dropped (zero chords break the chord-length parameter); with
+    # `thin`, a vertex that follows its predecessor within it dropped (isolated close pairs are what marching
+    # squares makes): one compiled pass
+    closed, u = _fit_vertices(np.ascontiguousarray(pts), float(thin))
+    if len(closed) - 1 < 3:
         raise ValueError("polygon needs at least 3 distinct vertices")
-    u = np.concatenate([[0.0], np.cumsum(chord)])
-    closed = np.vstack([pts, pts[:1]])
     sp_u = PeriodicSpline.interpolate(u, closed)
     # Arc length s(u) of the spline: trapezoid rule on 8 sub-intervals per chord
     # (only where the points sit along the curve depends on it, not the curve).
-    nfine = 8 * len(pts)
+    nfine = 8 * (len(closed) - 1)
     uf = np.linspace(0.0, u[-1], nfine + 1)
-    d = sp_u(uf, 1)
-    speed = np.linalg.norm(d, axis=1)
-    s = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uf))])
+    s = _arc_length(sp_u(uf, 1), uf)
     length = float(s[-1])
     m = max(int(min_points), int(math.ceil(length / size)))
     s_targets = np.linspace(0.0, length, 2 * m + 1)[:-1]
     u_targets = np.interp(s_targets, s, uf)
     samples = sp_u(u_targets)
-    # Re-parametrise by arc length: a periodic spline through the samples.
-    s_closed = np.concatenate([s_targets, [length]])
-    spline = PeriodicSpline.interpolate(s_closed, np.vstack([samples, samples[:1]]))
+    # Re-parametrise by arc length: a periodic spline through the samples (closed by construction, at
+    # increasing knots)
+    s_closed = np.empty(2 * m + 1)
+    s_closed[:-1], s_closed[-1] = s_targets, length
+    closed_samples = np.empty((2 * m + 1, 2))
+    closed_samples[:-1], closed_samples[-1] = samples, samples[0]
+    spline = PeriodicSpline.interpolate(s_closed, closed_samples, check=False)
     return ResampledBoundary(samples[0::2].copy(), samples[1::2].copy(), length, spline)
 
 

@@ -142,7 +142,7 @@ class PeriodicSpline(PPoly):
     """
 
     @classmethod
-    def interpolate(cls, x: ArrayLike, y: ArrayLike) -> "PeriodicSpline":
+    def interpolate(cls, x: ArrayLike, y: ArrayLike, check: bool = True) -> "PeriodicSpline":
         """The spline through ``(x_i, y_i)``.
 
         Parameters
@@ -151,6 +151,8 @@ class PeriodicSpline(PPoly):
             Strictly increasing knots.
         y : (n + 1,) or (n + 1, d) array_like
             Values, ``y[-1] == y[0]`` (the period closes there).
+        check : bool
+            Check the knots and the closure (``False``: the caller built them so, e.g. a resampling).
         """
         x = np.ascontiguousarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
@@ -159,9 +161,9 @@ class PeriodicSpline(PPoly):
         if x.ndim != 1 or len(x) != len(y2) or len(x) < 4:
             raise ValueError(f"PeriodicSpline needs at least 4 knots and one value per knot, got {x.shape} and "
                              f"{y.shape}")
-        if not np.all(np.diff(x) > 0):
+        if check and not np.all(np.diff(x) > 0):
             raise ValueError("PeriodicSpline: the knots must be strictly increasing")
-        if float(np.abs(y2[0] - y2[-1]).max()) > 1e-12 * (1.0 + float(np.abs(y2[0]).max())):
+        if check and float(np.abs(y2[0] - y2[-1]).max()) > 1e-12 * (1.0 + float(np.abs(y2[0]).max())):
             raise ValueError("PeriodicSpline: the first and last values must be equal (a closed curve)")
         c = _coefficients(x, y2)
         return cls.construct_fast(c[:, :, 0] if scalar else c, x, extrapolate="periodic")
