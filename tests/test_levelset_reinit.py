@@ -15,7 +15,9 @@ import pytest
 import fem_cell  # noqa: F401
 from fem_cell.levelset import Grid, area_subcell, interface_displacement, reinitialize
 from fem_cell.levelset.exact import circle_distance, ellipse_distance
+from fem_cell.levelset.advect import _M, _hamiltonian
 from fem_cell.levelset.geometry import gradient
+from fem_cell.levelset.reinit import _minmod
 
 from conftest import table_bound
 
@@ -210,3 +212,67 @@ def _table():
 
 if __name__ == "__main__":
     _table()
+
+
+def _rhs_dmg_reference(psi, S, frac, zero, active, h, out):
+    """The second-order subcell right-hand side as first written (every node's fractions read, then the
+    branch): the reference for the compiled pass that sorts the nodes once (``_node_kinds``)."""
+    nx, ny = psi.shape
+    for i in range(nx):
+        im, ip, im2, ip2 = max(i - 1, 0), min(i + 1, nx - 1), max(i - 2, 0), min(i + 2, nx - 1)
+        for j in range(ny):
+            if not active[i, j] or zero[i, j]:
+                out[i, j] = 0.0
+                continue
+            jm, jp, jm2, jp2 = max(j - 1, 0), min(j + 1, ny - 1), max(j - 2, 0), min(j + 2, ny - 1)
+            p = psi[i, j]
+            c = psi[ip, j] - 2.0 * p + psi[im, j]
+            cm = p - 2.0 * psi[im, j] + psi[im2, j]
+            cp = psi[ip2, j] - 2.0 * psi[ip, j] + p
+            fxp, fxm, fyp, fym = frac[0, i, j], frac[1, i, j], frac[2, i, j], frac[3, i, j]
+            a = (p / (fxm * h) + 0.5 * fxm * _minmod(c, cm) / h if fxm > 0.0
+                 else (p - psi[im, j] + 0.5 * _M(cm, c)) / h)
+            b = (-p / (fxp * h) - 0.5 * fxp * _minmod(c, cp) / h if fxp > 0.0
+                 else (psi[ip, j] - p - 0.5 * _M(c, cp)) / h)
+            c = psi[i, jp] - 2.0 * p + psi[i, jm]
+            cm = p - 2.0 * psi[i, jm] + psi[i, jm2]
+            cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
+            cc = (p / (fym * h) + 0.5 * fym * _minmod(c, cm) / h if fym > 0.0
+                  else (p - psi[i, jm] + 0.5 * _M(cm, c)) / h)
+            d = (-p / (fyp * h) - 0.5 * fyp * _minmod(c, cp) / h if fyp > 0.0
+                 else (psi[i, jp] - p - 0.5 * _M(c, cp)) / h)
+            s = S[i, j]
+            if fxp > 0.0 or fxm > 0.0 or fyp > 0.0 or fym > 0.0:
+                s = 1.0 if p > 0.0 else -1.0
+            out[i, j] = s * (1.0 - _hamiltonian(a, b, cc, d, s))
+
+
+@pytest.mark.parametrize("shape", ["circle", "ellipse"])
+def test_compiled_iteration_equals_the_first_form(shape):
+    """The second-order subcell iteration (nodes sorted once, Heun's stages as loops) gives the values of the
+    form it replaced (the right-hand side above, Heun with numpy temporaries), bitwise: a distorted distance
+    with nodes exactly at 0 and a band that cuts the grid."""
+    from numba import njit
+
+    from fem_cell.levelset.reinit import _iterate_dmg, _setup_dmg
+
+    rhs = njit(_rhs_dmg_reference)
+    h, band, iterations, cfl = 0.05, 6.0, 14, 0.5
+    X, Y = Grid.from_extent((-1.5, 1.5, -1.5, 1.5), h).mesh()
+    d = circle_distance(X, Y, CENTER, 0.6) if shape == "circle" else ellipse_distance(X, Y, CENTER, 0.7, 0.4)
+    psi0 = np.ascontiguousarray(d * (1.0 + 0.6 * np.sin(3 * X + 1) * np.cos(2 * Y)))
+    psi0[np.abs(psi0) < 0.05 * h] = 0.0
+    S, frac, zero, active = _setup_dmg(psi0, h, band)
+    m = np.ones(psi0.shape)
+    for k in range(4):
+        m = np.minimum(m, np.where(frac[k] > 0.0, frac[k], 1.0))
+    dtau = cfl * h * m
+    psi = psi0.copy()
+    l0, l1 = np.empty_like(psi), np.empty_like(psi)
+    for _ in range(iterations):
+        rhs(psi, S, frac, zero, active, h, l0)
+        star = psi + dtau * l0
+        rhs(star, S, frac, zero, active, h, l1)
+        psi += 0.5 * dtau * (l0 + l1)
+    assert zero.any() and not active.all()
+    assert np.array_equal(_iterate_dmg(psi0, h, band, iterations, cfl), psi)

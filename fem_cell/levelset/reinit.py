@@ -293,7 +293,21 @@ def _setup_dmg(psi0, h, band):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _rhs_dmg(psi, S, frac, zero, active, h, out):  # pragma: no cover - compiled
+def _node_kinds(frac, zero, active):  # pragma: no cover - compiled
+    """Per node what :func:`_rhs_dmg` does: 0 nothing (outside the band, or psi0 = 0 there), 1 the plain
+    Godunov update, 2 the update with the interface as a Dirichlet point on some side."""
+    nx, ny = zero.shape
+    kind = np.zeros((nx, ny), np.uint8)
+    for i in range(nx):
+        for j in range(ny):
+            if active[i, j] and not zero[i, j]:
+                adjacent = frac[0, i, j] > 0.0 or frac[1, i, j] > 0.0 or frac[2, i, j] > 0.0 or frac[3, i, j] > 0.0
+                kind[i, j] = 2 if adjacent else 1
+    return kind
+
+
+@njit(cache=True)
+def _rhs_dmg(psi, S, frac, kind, h, out):  # pragma: no cover - compiled
     nx, ny = psi.shape
     for i in range(nx):
         im = max(i - 1, 0)
@@ -301,7 +315,8 @@ def _rhs_dmg(psi, S, frac, zero, active, h, out):  # pragma: no cover - compiled
         im2 = max(i - 2, 0)
         ip2 = min(i + 2, nx - 1)
         for j in range(ny):
-            if not active[i, j] or zero[i, j]:
+            kd = kind[i, j]
+            if kd == 0:
                 out[i, j] = 0.0
                 continue
             jm = max(j - 1, 0)
@@ -312,6 +327,17 @@ def _rhs_dmg(psi, S, frac, zero, active, h, out):  # pragma: no cover - compiled
             c = psi[ip, j] - 2.0 * p + psi[im, j]
             cm = p - 2.0 * psi[im, j] + psi[im2, j]
             cp = psi[ip2, j] - 2.0 * psi[ip, j] + p
+            if kd == 1:  # no interface next to the node: the ENO2 one-sided differences
+                a = (p - psi[im, j] + 0.5 * _M(cm, c)) / h
+                b = (psi[ip, j] - p - 0.5 * _M(c, cp)) / h
+                c = psi[i, jp] - 2.0 * p + psi[i, jm]
+                cm = p - 2.0 * psi[i, jm] + psi[i, jm2]
+                cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
+                cc = (p - psi[i, jm] + 0.5 * _M(cm, c)) / h
+                d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
+                s = S[i, j]
+                out[i, j] = s * (1.0 - _hamiltonian(a, b, cc, d, s))
+                continue
             fxp, fxm, fyp, fym = frac[0, i, j], frac[1, i, j], frac[2, i, j], frac[3, i, j]
             if fxm > 0.0:  # interface between i-1 and i: psi = 0 there (Dirichlet)
                 a = p / (fxm * h) + 0.5 * fxm * _minmod(c, cm) / h
@@ -332,16 +358,15 @@ def _rhs_dmg(psi, S, frac, zero, active, h, out):  # pragma: no cover - compiled
                 d = -p / (fyp * h) - 0.5 * fyp * _minmod(c, cp) / h
             else:
                 d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
-            adjacent = fxp > 0.0 or fxm > 0.0 or fyp > 0.0 or fym > 0.0
-            s = S[i, j]
-            if adjacent:  # the interface is resolved by the fractions: the exact sign
-                s = 1.0 if p > 0.0 else -1.0
+            # the interface is resolved by the fractions: the exact sign
+            s = 1.0 if p > 0.0 else -1.0
             out[i, j] = s * (1.0 - _hamiltonian(a, b, cc, d, s))
 
 
 @njit(cache=True)
 def _iterate_dmg(psi0, h, band, iterations, cfl):  # pragma: no cover - compiled
     S, frac, zero, active = _setup_dmg(psi0, h, band)
+    kind = _node_kinds(frac, zero, active)
     nx, ny = psi0.shape
     # local pseudo-time step: a node at fraction s from the interface needs dtau <= cfl s h
     dtau = np.empty((nx, ny))
@@ -357,13 +382,13 @@ def _iterate_dmg(psi0, h, band, iterations, cfl):  # pragma: no cover - compiled
     l0 = np.empty_like(psi)
     l1 = np.empty_like(psi)
     for _ in range(iterations):
-        _rhs_dmg(psi, S, frac, zero, active, h, l0)
+        _rhs_dmg(psi, S, frac, kind, h, l0)
         # Heun's two stages as loops into kept arrays (the operations of psi + dtau l0 and
         # psi += 0.5 dtau (l0 + l1), without their temporaries)
         for i in range(nx):
             for j in range(ny):
                 star[i, j] = psi[i, j] + dtau[i, j] * l0[i, j]
-        _rhs_dmg(star, S, frac, zero, active, h, l1)
+        _rhs_dmg(star, S, frac, kind, h, l1)
         for i in range(nx):
             for j in range(ny):
                 psi[i, j] += 0.5 * dtau[i, j] * (l0[i, j] + l1[i, j])
