@@ -37,6 +37,21 @@ def test_equals_scipy_cubicspline(n):
     assert ours1(0.3).shape == () and ours(0.3).shape == (2,) and ours(s.reshape(1, -1)).shape == (1, len(s), 2)
 
 
+def test_derivatives_at_once_equal_the_calls():
+    """``derivatives(s, nu_max)`` is the stack of ``spline(s, nu)``, bitwise (vector and scalar values), and
+    refuses a fourth derivative."""
+    rng = np.random.default_rng(4)
+    x, y = _knots(rng, 30)
+    s = np.linspace(-1.7 * x[-1], 2.2 * x[-1], 301)
+    for sp in (PeriodicSpline.interpolate(x, y), PeriodicSpline.interpolate(x, y[:, 1])):
+        d = sp.derivatives(s, 3)
+        assert d.shape == (4,) + sp(s).shape
+        assert all(np.array_equal(d[nu], sp(s, nu)) for nu in range(4))
+        assert np.array_equal(sp.derivatives(s, 1), d[:2])
+    with pytest.raises(ValueError, match="nu_max"):
+        PeriodicSpline.interpolate(x, y).derivatives(s, 4)
+
+
 def test_interpolates_and_is_periodic():
     """The knots are reproduced and the spline and its first two derivatives are continuous across the
     period's end."""

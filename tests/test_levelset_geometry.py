@@ -272,3 +272,16 @@ def _table():
 
 if __name__ == "__main__":
     _table()
+
+
+def test_compiled_linear_ghosts_equal_numpys():
+    """The compiled ring of linear ghosts (the curvature kernels') is numpy's ``_pad_linear``, bitwise, corners
+    included, on contiguous arrays and on a block's view."""
+    from fem_cell.levelset.geometry import _pad_linear, _pad_linear_compiled
+
+    rng = np.random.default_rng(2)
+    for shape in [(2, 2), (3, 5), (17, 9), (40, 41)]:
+        a = rng.normal(size=shape)
+        assert np.array_equal(_pad_linear_compiled(a), _pad_linear(a)), shape
+    view = rng.normal(size=(30, 30))[3:20, 5:27]
+    assert np.array_equal(_pad_linear_compiled(view), _pad_linear(view))

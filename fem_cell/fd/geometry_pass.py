@@ -21,32 +21,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..levelset.geometry import _pad_linear_compiled as _pad_linear
+
 __all__ = ["paper_geometry"]
 
 _TINY = 1e-300
-
-
-@njit(cache=True)
-def _pad_linear(a):
-    nx, ny = a.shape
-    p = np.empty((nx + 2, ny + 2))
-    p[1:-1, 1:-1] = a
-    # edge mode first, then the linear ring, in the order of levelset.geometry._pad_linear
-    p[0, 1:-1] = a[0, :]
-    p[-1, 1:-1] = a[-1, :]
-    p[:, 0] = p[:, 1]
-    p[:, -1] = p[:, -2]
-    p[0, 0] = a[0, 0]
-    p[0, -1] = a[0, -1]
-    p[-1, 0] = a[-1, 0]
-    p[-1, -1] = a[-1, -1]
-    for j in range(ny + 2):
-        p[0, j] = 2.0 * p[1, j] - p[2, j]
-        p[-1, j] = 2.0 * p[-2, j] - p[-3, j]
-    for i in range(nx + 2):
-        p[i, 0] = 2.0 * p[i, 1] - p[i, 2]
-        p[i, -1] = 2.0 * p[i, -2] - p[i, -3]
-    return p
 
 
 @njit(cache=True)

@@ -97,8 +97,8 @@ def closest_arclength(rb: ResampledBoundary, points: NDArray[np.float64], iterat
     sf = np.arange(nf) * (L / nf)
     s = sf[cKDTree(rb.spline(sf)).query(points)[1]]
     for _ in range(iterations):
-        d = rb.spline(s) - points
-        d1, d2 = rb.spline(s, 1), rb.spline(s, 2)
+        v = rb.spline.derivatives(s, 2)
+        d, d1, d2 = v[0] - points, v[1], v[2]
         g = (d * d1).sum(1)
         gp = (d1 * d1).sum(1) + (d * d2).sum(1)
         s = s - g / np.where(gp > 0, gp, 1.0)

@@ -111,26 +111,54 @@ def _coefficients(x, y):  # pragma: no cover - compiled
     return c
 
 
+@njit(cache=True, inline="always")
+def _locate(x, s):  # pragma: no cover - compiled
+    """The piece ``i`` of ``s`` wrapped into the period, and ``s``'s offset ``dx`` in it."""
+    n = x.shape[0] - 1
+    x0, period = x[0], x[n] - x[0]
+    t = x0 + (s - x0) % period
+    i = np.searchsorted(x, t, side="right") - 1
+    i = min(max(i, 0), n - 1)
+    return i, t - x[i]
+
+
+@njit(cache=True, inline="always")
+def _horner(c, i, j, dx, nu):  # pragma: no cover - compiled
+    """Derivative ``nu`` of component ``j`` of piece ``i`` at offset ``dx`` (Horner)."""
+    k = c.shape[0]
+    acc = 0.0
+    for m in range(k - nu):
+        p = k - 1 - m  # power of c[m]
+        f = 1.0
+        for r in range(nu):
+            f *= p - r
+        acc = acc * dx + f * c[m, i, j]
+    return acc
+
+
 @njit(cache=True)
 def _evaluate(x, c, s, nu):  # pragma: no cover - compiled
     """Derivative ``nu`` of the piecewise polynomial at the points ``s``, wrapped into one period."""
-    k, n, d = c.shape
-    x0, period = x[0], x[n] - x[0]
+    d = c.shape[2]
     out = np.zeros((len(s), d))
     for q in range(len(s)):
-        t = x0 + (s[q] - x0) % period
-        i = np.searchsorted(x, t, side="right") - 1
-        i = min(max(i, 0), n - 1)
-        dx = t - x[i]
+        i, dx = _locate(x, s[q])
         for j in range(d):
-            acc = 0.0
-            for m in range(k - nu):  # Horner on the nu-th derivative
-                p = k - 1 - m  # power of c[m]
-                f = 1.0
-                for r in range(nu):
-                    f *= p - r
-                acc = acc * dx + f * c[m, i, j]
-            out[q, j] = acc
+            out[q, j] = _horner(c, i, j, dx, nu)
+    return out
+
+
+@njit(cache=True)
+def _evaluate_upto(x, c, s, nu_max):  # pragma: no cover - compiled
+    """Derivatives ``0 .. nu_max`` at the points ``s`` (``(nu_max + 1, len(s), d)``): :func:`_evaluate`'s
+    values for each, the piece found once per point."""
+    d = c.shape[2]
+    out = np.zeros((nu_max + 1, len(s), d))
+    for q in range(len(s)):
+        i, dx = _locate(x, s[q])
+        for nu in range(nu_max + 1):
+            for j in range(d):
+                out[nu, q, j] = _horner(c, i, j, dx, nu)
     return out
 
 
@@ -167,6 +195,16 @@ class PeriodicSpline(PPoly):
             raise ValueError("PeriodicSpline: the first and last values must be equal (a closed curve)")
         c = _coefficients(x, y2)
         return cls.construct_fast(c[:, :, 0] if scalar else c, x, extrapolate="periodic")
+
+    def derivatives(self, s: ArrayLike, nu_max: int) -> NDArray[np.float64]:
+        """Derivatives ``0 .. nu_max`` (at most 3) at the points ``s`` (1-D): ``(nu_max + 1, len(s)) + (d,)``,
+        entry ``nu`` equal to ``self(s, nu)``."""
+        if not 0 <= nu_max < self.c.shape[0]:
+            raise ValueError(f"nu_max must be in 0..{self.c.shape[0] - 1}, got {nu_max!r}")
+        s_arr = np.ascontiguousarray(s, dtype=float).ravel()
+        c = self.c if self.c.ndim == 3 else self.c[:, :, None]
+        v = _evaluate_upto(self.x, np.ascontiguousarray(c), s_arr, int(nu_max))
+        return v.reshape((nu_max + 1, len(s_arr)) + self.c.shape[2:])
 
     def __call__(self, s, nu: int = 0, extrapolate=None) -> NDArray[np.float64]:
         """Derivative ``nu`` (0-3) at ``s``: shape ``s.shape + (d,)`` (``s.shape`` for scalar values)."""

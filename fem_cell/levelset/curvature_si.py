@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 from scipy.fft import dst, idst
 
 from .advect import godunov_norm
+from .geometry import _pad_linear_compiled
 from .grid import Grid
 
 __all__ = ["SemiImplicitCurvature", "HelmholtzSolver", "laplacian_matrix", "kappa_grad_norm", "KAPPA_ORDERS"]
@@ -129,6 +130,12 @@ def _kappa_grad_norm_padded4(p, h, out):  # pragma: no cover - compiled
             out[i, j] = out[i, j] / g2[i, j] if g2[i, j] > tol else 0.0
 
 
+@njit(cache=True)
+def _kappa_grad_norm(psi, h, out):  # pragma: no cover - compiled
+    """:func:`_kappa_grad_norm_padded` of psi with its linear ghosts (``geometry._pad_linear``, compiled)."""
+    _kappa_grad_norm_padded(_pad_linear_compiled(psi), h, out)
+
+
 #: The orders of :func:`kappa_grad_norm`'s central differences.
 KAPPA_ORDERS = (2, 4)
 
@@ -149,9 +156,7 @@ def kappa_grad_norm(psi: NDArray[np.float64], h: float, order: int = 2) -> NDArr
     if order == 4:
         _kappa_grad_norm_padded4(np.pad(psi, 2, mode="reflect", reflect_type="odd"), float(h), out)
         return out
-    from .geometry import _pad_linear
-
-    _kappa_grad_norm_padded(_pad_linear(psi), float(h), out)
+    _kappa_grad_norm(psi, float(h), out)
     return out
 
 

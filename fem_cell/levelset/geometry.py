@@ -74,6 +74,30 @@ def _pad_linear(psi: NDArray[np.float64]) -> NDArray[np.float64]:
     return p
 
 
+@njit(cache=True)
+def _pad_linear_compiled(a):  # pragma: no cover - compiled
+    """:func:`_pad_linear` compiled (edge mode first, then the linear ring, rows before columns: the same
+    values, without numpy's pad)."""
+    nx, ny = a.shape
+    p = np.empty((nx + 2, ny + 2))
+    p[1:-1, 1:-1] = a
+    p[0, 1:-1] = a[0, :]
+    p[-1, 1:-1] = a[-1, :]
+    p[:, 0] = p[:, 1]
+    p[:, -1] = p[:, -2]
+    p[0, 0] = a[0, 0]
+    p[0, -1] = a[0, -1]
+    p[-1, 0] = a[-1, 0]
+    p[-1, -1] = a[-1, -1]
+    for j in range(ny + 2):
+        p[0, j] = 2.0 * p[1, j] - p[2, j]
+        p[-1, j] = 2.0 * p[-2, j] - p[-3, j]
+    for i in range(nx + 2):
+        p[i, 0] = 2.0 * p[i, 1] - p[i, 2]
+        p[i, -1] = 2.0 * p[i, -2] - p[i, -3]
+    return p
+
+
 def _derivatives(psi, h, second=False):
     p = _pad_linear(np.asarray(psi, dtype=float))
     c = p[1:-1, 1:-1]
