@@ -156,3 +156,23 @@ def test_curved_meshes_are_remeshed_every_step():
     st = FEStepper(_scene(**{"method.fe.degree": 2, "method.fe.curved": True}))
     _run(st, 3)
     assert st.mesh_motion == "remesh" and st.remesh_count == st.steps == 3
+
+
+def test_compiled_mesh_checks_and_sample_search_equal_numpy_and_ckdtree():
+    """The moving mesh's per-step helpers, compiled: the triangles' areas and qualities are the numpy form's
+    bitwise, and the nearest spline sample of each node is cKDTree's (random points, no ties)."""
+    from scipy.spatial import cKDTree
+
+    from fem_cell.fe.ale import _areas_quality, _nearest_sample
+
+    rng = np.random.default_rng(8)
+    x = rng.uniform(-1, 1, size=(300, 2))
+    tri = np.array([rng.choice(300, 3, replace=False) for _ in range(500)], dtype=np.int64)
+    p = x[tri]
+    a, b, c = p[:, 1] - p[:, 0], p[:, 2] - p[:, 1], p[:, 0] - p[:, 2]
+    area = 0.5 * (a[:, 0] * (-c[:, 1]) - a[:, 1] * (-c[:, 0]))
+    quality = 4.0 * math.sqrt(3.0) * area / ((a * a).sum(1) + (b * b).sum(1) + (c * c).sum(1))
+    got_area, got_quality = _areas_quality(x, tri)
+    assert np.array_equal(got_area, area) and np.array_equal(got_quality, quality)
+    samples, pts = rng.uniform(-1, 1, size=(480, 2)), rng.uniform(-1.2, 1.2, size=(70, 2))
+    assert np.array_equal(_nearest_sample(samples, pts), cKDTree(samples).query(pts)[1])

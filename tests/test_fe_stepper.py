@@ -433,3 +433,35 @@ if __name__ == "__main__":
     tables = {"geometry": _geometry_table, "options": _options_table, "seed-shapes": _seed_table}
     for name in sys.argv[1:] or tables:
         tables[name]()
+
+
+def test_project_onto_is_the_closest_point_on_the_polyline():
+    """boundary.project_onto (compiled): values linear along a closed polyline read at its closest points,
+    exact for a square's sides (points beside them), and the values of the numpy and cKDTree form it
+    replaced, bitwise, for points near a wobbly polyline."""
+    from scipy.spatial import cKDTree
+
+    from fem_cell.fe.boundary import BoundaryValues, project_onto
+
+    sq = BoundaryValues(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float), np.array([0.0, 1.0, 3.0, 2.0]))
+    q = np.array([[0.25, -0.05], [1.04, 0.5], [0.5, 1.03], [-0.02, 0.75]])
+    assert np.allclose(project_onto(sq, q), [0.25, 2.0, 2.5, 1.5], rtol=0, atol=1e-15)
+    rng = np.random.default_rng(9)
+    th = np.sort(rng.uniform(0, 2 * np.pi, 120))
+    r = 0.5 * (1 + 0.2 * np.sin(5 * th))
+    P = np.c_[r * np.cos(th), r * np.sin(th)]
+    v = rng.normal(size=len(P))
+    th2 = rng.uniform(0, 2 * np.pi, 400)
+    r2 = 0.5 * (1 + 0.2 * np.sin(5 * th2)) + rng.uniform(-0.01, 0.01, 400)
+    pts = np.c_[r2 * np.cos(th2), r2 * np.sin(th2)]
+    K = len(P)
+    k = cKDTree(P).query(pts)[1]
+    best, ref = np.full(len(pts), np.inf), np.empty(len(pts))
+    for a, b in ((k - 1) % K, k), (k, (k + 1) % K):
+        d = P[b] - P[a]
+        w = np.clip(np.einsum("ij,ij->i", pts - P[a], d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
+        dist = np.hypot(*(P[a] + w[:, None] * d - pts).T)
+        better = dist < best
+        best[better] = dist[better]
+        ref[better] = ((1.0 - w) * v[a] + w * v[b])[better]
+    assert np.array_equal(project_onto(BoundaryValues(P, v), pts), ref)

@@ -29,6 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from numpy.typing import NDArray
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
@@ -78,12 +79,41 @@ def p1_stiffness(x: NDArray[np.float64], tri: NDArray[np.int64]) -> sp.csr_matri
     return sp.csr_matrix((local.ravel(), (rows, cols)), shape=(n, n))
 
 
-def _areas_quality(x: NDArray[np.float64], tri: NDArray[np.int64]) -> tuple[NDArray, NDArray]:
-    p = x[tri]
-    a, b, c = p[:, 1] - p[:, 0], p[:, 2] - p[:, 1], p[:, 0] - p[:, 2]
-    area = 0.5 * (a[:, 0] * (-c[:, 1]) - a[:, 1] * (-c[:, 0]))
-    l2 = (a * a).sum(1) + (b * b).sum(1) + (c * c).sum(1)
-    return area, 4.0 * math.sqrt(3.0) * area / l2
+@njit(cache=True)
+def _areas_quality(x, tri):  # pragma: no cover - compiled
+    """Signed area and shape quality ``4 sqrt(3) A / sum l^2`` of each triangle ``tri`` on nodes ``x``."""
+    m = tri.shape[0]
+    area = np.empty(m)
+    quality = np.empty(m)
+    q0 = 4.0 * math.sqrt(3.0)
+    for t in range(m):
+        i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
+        ax, ay = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]
+        bx, by = x[k, 0] - x[j, 0], x[k, 1] - x[j, 1]
+        cx, cy = x[i, 0] - x[k, 0], x[i, 1] - x[k, 1]
+        a = 0.5 * (ax * (-cy) - ay * (-cx))
+        l2 = (ax * ax + ay * ay) + (bx * bx + by * by) + (cx * cx + cy * cy)
+        area[t] = a
+        quality[t] = q0 * a / l2
+    return area, quality
+
+
+@njit(cache=True)
+def _nearest_sample(samples, points):  # pragma: no cover - compiled
+    """For each point the index of its nearest sample (squared distance, the first on a tie): a brute-force
+    search, cheaper than building a tree for a few hundred samples."""
+    n, m = samples.shape[0], points.shape[0]
+    out = np.empty(m, np.int64)
+    for q in range(m):
+        px, py = points[q, 0], points[q, 1]
+        best, jb = np.inf, 0
+        for j in range(n):
+            dx, dy = samples[j, 0] - px, samples[j, 1] - py
+            d = dx * dx + dy * dy
+            if d < best:
+                best, jb = d, j
+        out[q] = jb
+    return out
 
 
 def closest_arclength(rb: ResampledBoundary, points: NDArray[np.float64], iterations: int = 3
@@ -95,7 +125,7 @@ def closest_arclength(rb: ResampledBoundary, points: NDArray[np.float64], iterat
     L = rb.length
     nf = 8 * max(len(rb.points), 16)
     sf = np.arange(nf) * (L / nf)
-    s = sf[cKDTree(rb.spline(sf)).query(points)[1]]
+    s = sf[_nearest_sample(rb.spline(sf), np.ascontiguousarray(points, dtype=float))]
     for _ in range(iterations):
         v = rb.spline.derivatives(s, 2)
         d, d1, d2 = v[0] - points, v[1], v[2]

@@ -23,7 +23,6 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from ..errors import SolverFailure
 from ..levelset.contour import CONTOUR_RULES, contour_set, refine_contour
@@ -215,19 +214,34 @@ def project_onto(field: BoundaryValues, points: NDArray[np.float64]) -> NDArray[
     The closest point is searched on the two edges at the nearest vertex (enough when the points lie
     closer to the polyline than half its edge length, as consecutive boundaries of a step do).
     """
-    P, v = field.points, field.values
-    K = len(P)
-    k = cKDTree(P).query(points)[1]
-    best = np.full(len(points), np.inf)
+    P = np.ascontiguousarray(field.points, dtype=float)
     out = np.empty(len(points))
-    for a, b in ((k - 1) % K, k), (k, (k + 1) % K):
-        d = P[b] - P[a]
-        w = np.clip(np.einsum("ij,ij->i", points - P[a], d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
-        dist = np.hypot(*(P[a] + w[:, None] * d - points).T)
-        better = dist < best
-        best[better] = dist[better]
-        out[better] = ((1.0 - w) * v[a] + w * v[b])[better]
+    _project(P, np.ascontiguousarray(field.values, dtype=float), np.ascontiguousarray(points, dtype=float), out)
     return out
+
+
+@njit(cache=True)
+def _project(P, v, points, out):  # pragma: no cover - compiled
+    """:func:`project_onto`: the nearest vertex by a brute-force search (a few hundred vertices), then the
+    nearer of its two edges, the value linear along it."""
+    K, m = P.shape[0], points.shape[0]
+    for q in range(m):
+        px, py = points[q, 0], points[q, 1]
+        best, k = np.inf, 0
+        for j in range(K):
+            dx, dy = P[j, 0] - px, P[j, 1] - py
+            d = dx * dx + dy * dy
+            if d < best:
+                best, k = d, j
+        best = np.inf
+        for side in range(2):
+            a, b = ((k - 1) % K, k) if side == 0 else (k, (k + 1) % K)
+            ex, ey = P[b, 0] - P[a, 0], P[b, 1] - P[a, 1]
+            w = min(max(((px - P[a, 0]) * ex + (py - P[a, 1]) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+            dist = math.hypot(P[a, 0] + w * ex - px, P[a, 1] + w * ey - py)
+            if dist < best:
+                best = dist
+                out[q] = (1.0 - w) * v[a] + w * v[b]
 
 
 class BoundarySpeed(NamedTuple):
