@@ -137,3 +137,25 @@ def test_band_box_is_the_bounding_box_of_the_band():
         expected = (rows[0], rows[-1] + 1, cols[0], cols[-1] + 1) if len(rows) else (-1, -1, -1, -1)
         assert _band_box(psi, 0.3) == expected, k
     assert _band_box(np.ones((4, 4)), 0.5) == (-1, -1, -1, -1)
+
+
+@pytest.mark.parametrize("transport, order", [("eno2", 2), ("weno5", 2), ("weno5", 4)])
+def test_rate_is_the_composition_of_its_terms(setup, transport, order):
+    """:meth:`NarrowBand.rate` (one compiled call) is ``C2 kappa_grad_norm - V godunov_norm`` and ``-V
+    godunov_norm`` composed in numpy, bitwise, for both orders of ``kappa_grad_norm``."""
+    from fem_cell.levelset.advect import godunov_norm
+    from fem_cell.levelset.curvature_si import kappa_grad_norm
+
+    g, psi, poly, V, _ = setup
+    nb = NarrowBand(g, WIDTH)
+    blk = nb.block(psi)
+    Vb = nb.extend(psi, blk, poly, V)
+    sub = psi[blk.slices]
+    gn = godunov_norm(sub, Vb, g.h, transport, moving=True)
+    assert np.array_equal(nb.rate(psi, blk, Vb, 0.7, transport, order),
+                          0.7 * kappa_grad_norm(sub, g.h, order) - Vb * gn)
+    assert np.array_equal(nb.rate(psi, blk, Vb, 0.0, transport, order), -Vb * gn)
+    with pytest.raises(ValueError, match="transport"):
+        nb.rate(psi, blk, Vb, 0.7, "eno3")
+    with pytest.raises(ValueError, match="curvature_order"):
+        nb.rate(psi, blk, Vb, 0.7, transport, 3)

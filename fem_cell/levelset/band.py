@@ -37,8 +37,9 @@ import numpy as np
 from numpy.typing import NDArray
 from numba import njit
 
-from .advect import advect_normal, godunov_norm
-from .curvature_si import HelmholtzSolver, SemiImplicitCurvature, kappa_grad_norm
+from .advect import SCHEMES, _godunov, _godunov_weno5, advect_normal
+from .curvature_si import (KAPPA_ORDERS, HelmholtzSolver, SemiImplicitCurvature, _kappa_grad_norm,
+                           _kappa_grad_norm_padded4)
 from .extension import closest_on_nodes
 from .grid import Grid
 from .reinit import reinitialize
@@ -130,6 +131,32 @@ def _band_box(psi, limit):  # pragma: no cover - compiled
                 if j + 1 > j1:
                     j1 = j + 1
     return i0, i1, j0, j1
+
+
+@njit(cache=True)
+def _rate(psi, V, h, C2, weno5, p4, out):  # pragma: no cover - compiled
+    """``C2 kappa |grad psi| - V |grad psi|`` (``C2 > 0``) or ``-V |grad psi|`` into ``out``: the Godunov norm
+    (WENO5 or ENO2, only where ``V != 0``) and ``kappa_grad_norm`` (order 2, or order 4 from ``p4``, psi with
+    its two rings of ghosts; empty for order 2) in one compiled call, their numpy combination as a loop (the
+    same operations)."""
+    g = np.empty_like(psi)
+    if weno5:
+        _godunov_weno5(psi, V, h, g, True)
+    else:
+        _godunov(psi, V, h, g, True)
+    nx, ny = psi.shape
+    if C2 > 0.0:
+        if p4.shape[0] > 0:
+            _kappa_grad_norm_padded4(p4, h, out)
+        else:
+            _kappa_grad_norm(psi, h, out)
+        for i in range(nx):
+            for j in range(ny):
+                out[i, j] = C2 * out[i, j] - V[i, j] * g[i, j]
+    else:
+        for i in range(nx):
+            for j in range(ny):
+                out[i, j] = -V[i, j] * g[i, j]
 
 
 def si_margin(a: float, tol: float = 1e-13) -> int:
@@ -231,11 +258,20 @@ class NarrowBand:
         ``V = 0``. Inside, the Godunov term is the whole grid's bitwise, the curvature term to round-off
         (its cut-off for ``|grad psi| ~ 0`` is relative to the mean over the array).
         """
-        sub = psi[blk.slices]
-        g = godunov_norm(sub, V, self.grid.h, transport, moving=True)
-        if C2 > 0.0:
-            return C2 * kappa_grad_norm(sub, self.grid.h, curvature_order) - V * g
-        return -V * g
+        if transport not in SCHEMES:
+            raise ValueError(f"transport must be one of {SCHEMES}, got {transport!r}")
+        if curvature_order not in KAPPA_ORDERS:
+            raise ValueError(f"curvature_order must be one of {KAPPA_ORDERS}, got {curvature_order!r}")
+        sub = np.ascontiguousarray(psi[blk.slices], dtype=float)
+        V = np.ascontiguousarray(V, dtype=float)
+        if V.shape != sub.shape:
+            raise ValueError(f"V has shape {V.shape}, expected the block's {sub.shape}")
+        # the five-point differences' two rings of ghosts as kappa_grad_norm makes them (numpy's odd reflection)
+        p4 = (np.pad(sub, 2, mode="reflect", reflect_type="odd") if C2 > 0.0 and curvature_order == 4
+              else np.empty((0, 0)))
+        out = np.empty(sub.shape)
+        _rate(sub, V, float(self.grid.h), float(C2), transport == "weno5", p4, out)
+        return out
 
     def implicit_block(self, blk: Block, dt: float, C2: float) -> Block:
         """The block the semi-implicit solve of a right-hand side on ``blk`` runs on: widened by
