@@ -163,7 +163,8 @@ def test_compiled_mesh_checks_and_sample_search_equal_numpy_and_ckdtree():
     bitwise, and the nearest spline sample of each node is cKDTree's (random points, no ties)."""
     from scipy.spatial import cKDTree
 
-    from fem_cell.fe.ale import _areas_quality, _nearest_sample
+    from fem_cell.fe.ale import _areas_quality
+    from fem_cell.fe.locate import nearest_index
 
     rng = np.random.default_rng(8)
     x = rng.uniform(-1, 1, size=(300, 2))
@@ -175,4 +176,6 @@ def test_compiled_mesh_checks_and_sample_search_equal_numpy_and_ckdtree():
     got_area, got_quality = _areas_quality(x, tri)
     assert np.array_equal(got_area, area) and np.array_equal(got_quality, quality)
     samples, pts = rng.uniform(-1, 1, size=(480, 2)), rng.uniform(-1.2, 1.2, size=(70, 2))
-    assert np.array_equal(_nearest_sample(samples, pts), cKDTree(samples).query(pts)[1])
+    idx, d2 = nearest_index(samples, pts)
+    dist, ref = cKDTree(samples).query(pts)
+    assert np.array_equal(idx, ref) and np.allclose(np.sqrt(d2), dist, rtol=1e-15, atol=0)

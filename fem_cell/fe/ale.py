@@ -35,6 +35,7 @@ from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from . import dolfinx_compat as compat
+from .locate import nearest_index
 from .meshing import CellMesh, ResampledBoundary
 
 __all__ = ["MovingMesh", "MeshBounds", "Placed", "closest_arclength", "p1_stiffness"]
@@ -98,24 +99,6 @@ def _areas_quality(x, tri):  # pragma: no cover - compiled
     return area, quality
 
 
-@njit(cache=True)
-def _nearest_sample(samples, points):  # pragma: no cover - compiled
-    """For each point the index of its nearest sample (squared distance, the first on a tie): a brute-force
-    search, cheaper than building a tree for a few hundred samples."""
-    n, m = samples.shape[0], points.shape[0]
-    out = np.empty(m, np.int64)
-    for q in range(m):
-        px, py = points[q, 0], points[q, 1]
-        best, jb = np.inf, 0
-        for j in range(n):
-            dx, dy = samples[j, 0] - px, samples[j, 1] - py
-            d = dx * dx + dy * dy
-            if d < best:
-                best, jb = d, j
-        out[q] = jb
-    return out
-
-
 def closest_arclength(rb: ResampledBoundary, points: NDArray[np.float64], iterations: int = 3
                       ) -> NDArray[np.float64]:
     """Arc length on the spline of ``rb`` of the closest point to each of ``points``.
@@ -125,7 +108,7 @@ def closest_arclength(rb: ResampledBoundary, points: NDArray[np.float64], iterat
     L = rb.length
     nf = 8 * max(len(rb.points), 16)
     sf = np.arange(nf) * (L / nf)
-    s = sf[_nearest_sample(rb.spline(sf), np.ascontiguousarray(points, dtype=float))]
+    s = sf[nearest_index(rb.spline(sf), np.ascontiguousarray(points, dtype=float))[0]]
     for _ in range(iterations):
         v = rb.spline.derivatives(s, 2)
         d, d1, d2 = v[0] - points, v[1], v[2]

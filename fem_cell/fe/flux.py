@@ -30,9 +30,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from . import dolfinx_compat as compat
+from .locate import nearest_index
 from .meshing import CellMesh
 
 __all__ = ["BoundaryFlux", "boundary_flux", "ordered_boundary_points"]
@@ -138,8 +138,9 @@ def boundary_flux(F_form: Any, bmass_form: Any, b: Any, cell_mesh: CellMesh, b0:
     pts, normals, s = ordered_boundary_points(cell_mesh, degree)
     if len(bdofs) != len(pts):
         raise RuntimeError(f"{len(bdofs)} boundary dofs but {len(pts)} boundary points")
-    xdof = V.tabulate_dof_coordinates()[bdofs, :2]
-    dist, idx = cKDTree(xdof).query(pts)
+    xdof = np.ascontiguousarray(V.tabulate_dof_coordinates()[bdofs, :2])
+    idx, d2 = nearest_index(xdof, np.ascontiguousarray(pts, dtype=float))
+    dist = np.sqrt(d2)
     tol = 1e-8 * max(1.0, float(np.abs(pts).max()))
     if dist.max() > tol or len(np.unique(idx)) != len(idx):
         raise RuntimeError(f"boundary dofs do not match the boundary points (max distance {dist.max():.3g})")

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from . import dolfinx_compat as compat
 
-__all__ = ["CellLocator"]
+__all__ = ["CellLocator", "nearest_index"]
 
 #: A point counts as inside a triangle when its barycentric coordinates are >= -EPS (points on shared
 #: edges and the boundary, up to round-off).
@@ -257,3 +257,23 @@ class CellLocator:
             raise ValueError("CellLocator.evaluate_recovered: P1 spaces only")
         return _evaluate_recovered(np.ascontiguousarray(u, dtype=float), np.ascontiguousarray(gradients),
                                    self._X, self.dofs, cells, lam)
+
+
+@njit(cache=True)
+def nearest_index(candidates, points):  # pragma: no cover - compiled
+    """For each point the index of its nearest candidate (squared distance, the first on a tie) and that
+    squared distance: a brute-force search, cheaper than building a ``cKDTree`` per call for the few hundred
+    candidates of a boundary (the same indices as its query where the nearest is unique)."""
+    n, m = candidates.shape[0], points.shape[0]
+    idx = np.empty(m, np.int64)
+    d2 = np.empty(m)
+    for q in range(m):
+        px, py = points[q, 0], points[q, 1]
+        best, jb = np.inf, 0
+        for j in range(n):
+            dx, dy = candidates[j, 0] - px, candidates[j, 1] - py
+            d = dx * dx + dy * dy
+            if d < best:
+                best, jb = d, j
+        idx[q], d2[q] = jb, best
+    return idx, d2
