@@ -281,7 +281,7 @@ def boundary_moments(rb: ResampledBoundary) -> tuple[float, float, float]:
     xg, wg = _GAUSS5
     s = (lo + half)[:, None] + half[:, None] * xg[None, :]
     w = (half[:, None] * wg[None, :]).ravel()
-    p, dp = rb.spline(s.ravel()), rb.spline(s.ravel(), 1)
+    p, dp = rb.spline.derivatives(s.ravel(), 1)
     x, y, dx, dy = p[:, 0], p[:, 1], dp[:, 0], dp[:, 1]
     area = 0.5 * float(np.dot(w, x * dy - y * dx))
     return area, 0.5 * float(np.dot(w, x * x * dy)) / area, -0.5 * float(np.dot(w, y * y * dx)) / area
