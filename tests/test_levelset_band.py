@@ -130,8 +130,8 @@ def test_band_box_is_the_bounding_box_of_the_band():
     from fem_cell.levelset.band import _band_box
 
     rng = np.random.default_rng(7)
-    for k in range(40):
-        psi = rng.normal(size=(5 + k, 3 + 2 * k)) * (1 + k % 7)
+    for k in range(200):
+        psi = rng.normal(size=(5 + k % 40, 3 + 2 * (k % 37))) * (1 + k % 7) * (1 + 20 * (k % 3 == 0))
         inband = np.abs(psi) < 0.3
         rows, cols = np.flatnonzero(inband.any(axis=1)), np.flatnonzero(inband.any(axis=0))
         expected = (rows[0], rows[-1] + 1, cols[0], cols[-1] + 1) if len(rows) else (-1, -1, -1, -1)

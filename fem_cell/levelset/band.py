@@ -117,20 +117,55 @@ def _dilate(mask, r):  # pragma: no cover - compiled
 @njit(cache=True)
 def _band_box(psi, limit):  # pragma: no cover - compiled
     """The rows ``i0 <= i < i1`` and columns ``j0 <= j < j1`` spanned by the nodes with ``|psi| < limit``
-    (all -1 when there is none), in one pass."""
+    (all -1 when there is none). Each row is scanned from the left up to the columns found so far and from
+    the right down to them (the first row in the band: all of it, so both scans find its ends); only a row
+    with nothing outside them is searched inside, for whether it is in the band at all."""
     nx, ny = psi.shape
     i0 = i1 = j0 = j1 = -1
     for i in range(nx):
-        for j in range(ny):
+        # the first band node of the row left of the columns so far, and the last right of them
+        lo = -1
+        stop = ny if j0 < 0 else j0
+        for j in range(stop):
             if abs(psi[i, j]) < limit:
-                if i0 < 0:
-                    i0 = i
-                i1 = i + 1
-                if j0 < 0 or j < j0:
-                    j0 = j
-                if j + 1 > j1:
-                    j1 = j + 1
+                lo = j
+                break
+        hi = -1
+        start = 0 if j1 < 0 else j1
+        for j in range(ny - 1, start - 1, -1):
+            if abs(psi[i, j]) < limit:
+                hi = j
+                break
+        if lo < 0 and hi < 0:
+            if j0 < 0:
+                continue
+            # no new columns: is the row in the band at all, within the columns so far?
+            inside = False
+            for j in range(j0, j1):
+                if abs(psi[i, j]) < limit:
+                    inside = True
+                    break
+            if not inside:
+                continue
+        if i0 < 0:
+            i0 = i
+        i1 = i + 1
+        if lo >= 0 and (j0 < 0 or lo < j0):
+            j0 = lo
+        if hi >= 0 and hi + 1 > j1:
+            j1 = hi + 1
     return i0, i1, j0, j1
+
+
+@njit(cache=True)
+def _dilated_band(psi, limit, r):  # pragma: no cover - compiled
+    """``_dilate(np.abs(psi) < limit, r)`` without the two temporaries."""
+    nx, ny = psi.shape
+    mask = np.empty((nx, ny), np.bool_)
+    for i in range(nx):
+        for j in range(ny):
+            mask[i, j] = abs(psi[i, j]) < limit
+    return _dilate(mask, r)
 
 
 @njit(cache=True)
@@ -225,7 +260,7 @@ class NarrowBand:
         """Boundary values by the closest-point rule on the block's band nodes (widened by 3), 0 elsewhere
         (``interpolation`` along the boundary: :func:`~fem_cell.levelset.extension.closest_point_values`)."""
         sub = psi[blk.slices]
-        mask = _dilate(np.abs(sub) < self.limit, 3)
+        mask = _dilated_band(sub, self.limit, 3)
         g = blk.grid(self.grid)
         return closest_on_nodes(mask, g.x0, g.y0, g.h, points, values, np.zeros(sub.shape), interpolation)
 
