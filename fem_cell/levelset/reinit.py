@@ -306,8 +306,11 @@ def _node_kinds(frac, zero, active):  # pragma: no cover - compiled
     return kind
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rhs_dmg(psi, S, frac, kind, h, out):  # pragma: no cover - compiled
+    """The right-hand side at every node (``kind`` from :func:`_node_kinds`); ``error_model="numpy"``: its
+    divisors (``h`` and ``s h``, the fractions at least 1e-12) are never 0, and without numba's division
+    checks the loop compiles tighter (the same values)."""
     nx, ny = psi.shape
     for i in range(nx):
         im = max(i - 1, 0)
@@ -363,7 +366,7 @@ def _rhs_dmg(psi, S, frac, kind, h, out):  # pragma: no cover - compiled
             out[i, j] = s * (1.0 - _hamiltonian(a, b, cc, d, s))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _iterate_dmg(psi0, h, band, iterations, cfl):  # pragma: no cover - compiled
     S, frac, zero, active = _setup_dmg(psi0, h, band)
     kind = _node_kinds(frac, zero, active)
