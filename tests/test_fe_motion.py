@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import fem_cell  # noqa: F401
-from fem_cell.fe.motion import LevelSetMotion, cubic_contour_area
+from fem_cell.fe.motion import REINIT_BAND, LevelSetMotion, cubic_contour_area
 from fem_cell.levelset import Grid, area_subcell
 from fem_cell.model import ModelParams
 
@@ -35,7 +35,32 @@ def test_reinit_keeps_the_area_of_its_contour(h):
     exact = np.pi * 0.45 * 0.7
     assert abs(a0 - exact) < 1e-2 * moved
     assert abs(cubic_contour_area(kept, g)[0] - exact) < 1e-2 * abs(cubic_contour_area(plain, g)[0] - exact)
-    assert np.abs(kept - plain).max() == pytest.approx(np.abs(kept - plain).min())  # a constant shift
+    inner = np.abs(plain) < REINIT_BAND * h * (1 - 1e-3)
+    assert np.ptp((kept - plain)[inner]) < 1e-14  # a constant shift in the band
+
+
+def test_contour_reinit_leaves_the_clamp_outside_the_band():
+    """The contour-area shift moves the band's nodes only: the clamped plateaus stay at +-REINIT_BAND h, so
+    the band (``|psi| < REINIT_BAND h``, where the extension and the Godunov rate run) is the same set of
+    nodes before and after it, away from the band's edge; a shifted plateau would put the whole outside of
+    the cell into the band."""
+    h = 0.05
+    g = Grid.from_extent((-2.0, 2.0, -2.0, 2.0), h)
+    X, Y = g.mesh()
+    limit = REINIT_BAND * h
+    psi = np.clip(0.4 * ((X / 0.45) ** 2 + (Y / 0.7) ** 2 - 1.0), -limit, limit)  # as the stepper keeps it
+    motion = LevelSetMotion(ModelParams(), semi_implicit=True)
+    plain = motion.reinit(psi, h)
+    kept = motion.reinit(psi, h, area="contour")
+    clamp = np.abs(plain) >= limit
+    assert clamp.sum() > 0.3 * clamp.size  # the window's corners lie beyond the band
+    c = (kept - plain)[np.abs(plain) < 0.5 * limit]
+    assert abs(c.mean()) > 1e-6 * h and np.ptp(c) < 1e-14  # the shift happened, and is a constant
+    assert np.array_equal(kept[clamp], plain[clamp])
+    assert np.abs(kept).max() <= limit
+    band_before, band_after = np.abs(plain) < limit, np.abs(kept) < limit
+    edge = np.abs(np.abs(plain) - limit) <= abs(c.mean())
+    assert np.array_equal(band_before[~edge], band_after[~edge])
 
 
 @pytest.mark.parametrize("semi_implicit", [True, False])

@@ -205,7 +205,8 @@ class LevelSetMotion:
         area of psi's piecewise linear interpolant (the linear-root contour's), and so moves the zero set
         itself by ``O(h^2)`` where ``|grad psi|`` was not 1; ``"contour"``: a constant shift then restores
         the area of the spline through the cubic-root contour, the zero set's to ``O(h^4)`` (a Newton and a
-        secant step on ``A(psi + c)``, ``dA/dc = -P`` for ``|grad psi| = 1``; :func:`cubic_contour_area`).
+        secant step on ``A(psi + c)``, ``dA/dc = -P`` for ``|grad psi| = 1``; :func:`cubic_contour_area`) on
+        the band's nodes, the clamped ones left at the clamp.
         """
         if area not in REINIT_AREAS:
             raise ValueError(f"area must be one of {REINIT_AREAS}, got {area!r}")
@@ -221,5 +222,8 @@ class LevelSetMotion:
             shifted = cubic_contour_area(out + c, grid)
             if shifted is not None and shifted[0] != after[0]:
                 c *= (after[0] - before[0]) / (after[0] - shifted[0])
-            out = out + c
+            # the band's nodes only: the clamped plateaus stay at +-REINIT_BAND h, outside the band's test
+            # |psi| < REINIT_BAND h (shifted, one of them would pass it on the whole grid)
+            limit = REINIT_BAND * h
+            out = np.where(np.abs(out) < limit, np.clip(out + c, -limit, limit), out)
         return out
