@@ -185,9 +185,14 @@ def test_mpi_bad_sweep_one_line_from_rank_0(tmp_path):
 
 @pytest.mark.slow
 def test_killed_sweep_keeps_rows_and_resumes_the_stopped_point(tmp_path):
-    """SIGKILL the sweep while its second point runs: the first row stays; the rerun skips it, resumes the other."""
+    """SIGKILL the sweep while its second point runs: the first row stays; the rerun skips it, resumes the other.
+
+    The step is 40x shorter than the other tests' so that the point still runs (about 5 s on a fast core)
+    when its watcher, which polls every 0.5 s, finds its parent gone.
+    """
     f = tmp_path / "k.toml"
     f.write_text(BASE + TINY_SET.replace('"time.T" = 0.05', '"time.T" = 0.3').replace(
+        '"time.dt" = 0.001', '"time.dt" = 2.5e-5').replace(
         '"grid.extent" = [-1.0, 1.4, -1.0, 1.0]', '"grid.extent" = [-1.0, 2.0, -1.0, 1.0]')
         + '"model.terms" = ["protrusion", "curvature"]\n"output.every" = 0.03\n'
         + '[axes]\n"model.beta" = [2.0, 3.0]\n')
