@@ -403,8 +403,8 @@ def _settled_plot(path: Path, rows: list[dict], verdict: str, T: float, t_from: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True,
-                                 gridspec_kw={"width_ratios": [1.4, 1]})
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(15, 8), constrained_layout=True,
+                                 gridspec_kw={"width_ratios": [1.3, 1]})
     fams = list(dict.fromkeys(r["family"] for r in rows))
     markers = dict(zip(fams, itertools.cycle("os^vDP*Xph<>")))
     for fam in fams:
@@ -421,17 +421,22 @@ def _settled_plot(path: Path, rows: list[dict], verdict: str, T: float, t_from: 
     ax.set_ylabel("max relative error (area, perimeter, speed)")
     ax.set_title(f"settled state (t in [{t_from:g}, {T:g}]) against the traveling domain")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2)  # below: off the curves
     ok = [r for r in rows if r["status"] == "ok"]
-    x = np.arange(len(ok))
+    y = np.arange(len(ok))
     for j, q in enumerate(SETTLED_QUANTITIES):
-        bx.bar(x + (j - 1) * 0.27, [100 * r[f"err_{q}"] for r in ok], width=0.27, label=q)
-    bx.axhline(0, color="k", lw=0.6)
-    bx.set_xticks(x, [f"{r['family'].split(',')[0]}\n1/{1 / r['h']:.0f}"
-                      + (f" c{r['cfl']:g}" if r["method"] == "fe" else "") for r in ok], fontsize=5.5, rotation=70)
-    bx.set_ylabel("signed relative error (%)")
+        bx.barh(y + (j - 1) * 0.27, [100 * r[f"err_{q}"] for r in ok], height=0.27, label=q)
+    bx.axvline(0, color="k", lw=0.6)
+    # FD's percent errors beside FE's hundredths: linear within 0.01 %, logarithmic beyond
+    bx.set_xscale("symlog", linthresh=0.01)
+    bx.set_yticks(y, [r["family"] + ("" if "h = " in r["family"] else f", 1/{1 / r['h']:.0f}")
+                      + ("" if r["method"] != "fe" or "cfl" in r["family"] else f", cfl {r['cfl']:g}")
+                      for r in ok], fontsize=5.5)
+    bx.invert_yaxis()
+    bx.set_xlabel("signed relative error (%, symlog: linear within 0.01 %)")
     bx.set_title("error by quantity")
-    bx.legend(fontsize=7)
+    bx.grid(True, axis="x", which="both", alpha=0.3)
+    bx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=3)
     fig.text(0.01, -0.04, verdict, fontsize=8, wrap=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
