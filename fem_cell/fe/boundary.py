@@ -29,6 +29,7 @@ from ..levelset.contour import CONTOUR_RULES, contour_set, refine_contour
 from ..levelset.grid import Grid
 from ..model import ModelParams, normal_speed
 from .flux import BoundaryFlux
+from .locate import nearest_index
 from .meshing import ResampledBoundary
 
 __all__ = ["cell_contour", "BoundarySample", "sample_boundary", "boundary_geometry", "flux_on_boundary",
@@ -215,24 +216,21 @@ def project_onto(field: BoundaryValues, points: NDArray[np.float64]) -> NDArray[
     closer to the polyline than half its edge length, as consecutive boundaries of a step do).
     """
     P = np.ascontiguousarray(field.points, dtype=float)
+    points = np.ascontiguousarray(points, dtype=float)
+    nearest, _ = nearest_index(P, points)  # by brute force: a few hundred vertices
     out = np.empty(len(points))
-    _project(P, np.ascontiguousarray(field.values, dtype=float), np.ascontiguousarray(points, dtype=float), out)
+    _project(P, np.ascontiguousarray(field.values, dtype=float), points, nearest, out)
     return out
 
 
 @njit(cache=True)
-def _project(P, v, points, out):  # pragma: no cover - compiled
-    """:func:`project_onto`: the nearest vertex by a brute-force search (a few hundred vertices), then the
-    nearer of its two edges, the value linear along it."""
+def _project(P, v, points, nearest, out):  # pragma: no cover - compiled
+    """:func:`project_onto` from each point's nearest vertex: the nearer of that vertex's two edges, the
+    value linear along it."""
     K, m = P.shape[0], points.shape[0]
     for q in range(m):
         px, py = points[q, 0], points[q, 1]
-        best, k = np.inf, 0
-        for j in range(K):
-            dx, dy = P[j, 0] - px, P[j, 1] - py
-            d = dx * dx + dy * dy
-            if d < best:
-                best, k = d, j
+        k = nearest[q]
         best = np.inf
         for side in range(2):
             a, b = ((k - 1) % K, k) if side == 0 else (k, (k + 1) % K)

@@ -74,6 +74,17 @@ def laplacian_matrix(grid: Grid) -> sp.csr_matrix:
     return (sp.kron(Dx, sp.identity(grid.ny)) + sp.kron(sp.identity(grid.nx), Dy)).tocsr()
 
 
+@njit(cache=True, inline="always")
+def _divide_by_grad2(out, g2, total):  # pragma: no cover - compiled
+    """``out / |grad psi|^2`` in place, 0 where ``|grad psi|^2`` is below 1e-12 of its mean over the array
+    (``total`` its sum): ``|grad psi| ~ 0`` only where psi is flat (clamped) or at isolated medial-axis nodes."""
+    nx, ny = out.shape
+    tol = 1e-12 * max(total / (nx * ny), 1e-300)
+    for i in range(nx):
+        for j in range(ny):
+            out[i, j] = out[i, j] / g2[i, j] if g2[i, j] > tol else 0.0
+
+
 @njit(cache=True)
 def _kappa_grad_norm_padded(p, h, out):  # pragma: no cover - compiled
     """``kappa |grad psi|`` from psi with one ring of ghosts, the operations of ``geometry._derivatives``."""
@@ -92,11 +103,7 @@ def _kappa_grad_norm_padded(p, h, out):  # pragma: no cover - compiled
             g2[i, j] = q
             total += q
             out[i, j] = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
-    # |grad psi| ~ 0 only where psi is flat (clamped) or at isolated medial-axis nodes: 0 there
-    tol = 1e-12 * max(total / (nx * ny), 1e-300)
-    for i in range(nx):
-        for j in range(ny):
-            out[i, j] = out[i, j] / g2[i, j] if g2[i, j] > tol else 0.0
+    _divide_by_grad2(out, g2, total)
 
 
 @njit(cache=True)
@@ -124,10 +131,7 @@ def _kappa_grad_norm_padded4(p, h, out):  # pragma: no cover - compiled
             g2[i, j] = q
             total += q
             out[i, j] = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
-    tol = 1e-12 * max(total / (nx * ny), 1e-300)
-    for i in range(nx):
-        for j in range(ny):
-            out[i, j] = out[i, j] / g2[i, j] if g2[i, j] > tol else 0.0
+    _divide_by_grad2(out, g2, total)
 
 
 @njit(cache=True)
