@@ -75,6 +75,16 @@ def laplacian_matrix(grid: Grid) -> sp.csr_matrix:
 
 
 @njit(cache=True, inline="always")
+def _store_numerator(out, g2, i, j, px, py, pxx, pyy, pxy):  # pragma: no cover - compiled
+    """``kappa |grad psi|^3`` into ``out[i, j]`` and ``|grad psi|^2`` into ``g2[i, j]`` (returned) from
+    psi's derivatives at the node."""
+    q = px * px + py * py
+    g2[i, j] = q
+    out[i, j] = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
+    return q
+
+
+@njit(cache=True, inline="always")
 def _divide_by_grad2(out, g2, total):  # pragma: no cover - compiled
     """``out / |grad psi|^2`` in place, 0 where ``|grad psi|^2`` is below 1e-12 of its mean over the array
     (``total`` its sum): ``|grad psi| ~ 0`` only where psi is flat (clamped) or at isolated medial-axis nodes."""
@@ -99,10 +109,7 @@ def _kappa_grad_norm_padded(p, h, out):  # pragma: no cover - compiled
             pxx = (p[i + 2, j + 1] - 2.0 * c + p[i, j + 1]) / h**2
             pyy = (p[i + 1, j + 2] - 2.0 * c + p[i + 1, j]) / h**2
             pxy = (p[i + 2, j + 2] - p[i + 2, j] - p[i, j + 2] + p[i, j]) / (4.0 * h**2)
-            q = px * px + py * py
-            g2[i, j] = q
-            total += q
-            out[i, j] = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
+            total += _store_numerator(out, g2, i, j, px, py, pxx, pyy, pxy)
     _divide_by_grad2(out, g2, total)
 
 
@@ -127,10 +134,7 @@ def _kappa_grad_norm_padded4(p, h, out):  # pragma: no cover - compiled
                 for m in (0, 1, 3, 4):
                     pxy += w[k] * w[m] * p[a + k - 2, b + m - 2]
             pxy /= 144.0 * h**2
-            q = px * px + py * py
-            g2[i, j] = q
-            total += q
-            out[i, j] = pxx * py * py - 2.0 * px * py * pxy + pyy * px * px
+            total += _store_numerator(out, g2, i, j, px, py, pxx, pyy, pxy)
     _divide_by_grad2(out, g2, total)
 
 
