@@ -24,6 +24,8 @@ Run::
     .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --matched-reinit
     .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --outside b0
     .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --dts 0.006 0.003 0.0015 0.00075
+    .venv/bin/python benchmarks/bench_fe_coupling.py --settled --couplings second --mesh-motion remesh \
+        --dts 0.006 0.003 0.0015 0.00075        # the ladder of tests/test_fe_coupling.py
     .venv/bin/python benchmarks/bench_fe_coupling.py --circle    # about 2 min CPU
 """
 
@@ -74,12 +76,15 @@ def _window_means(csv_path: Path, t0: float = 0.9) -> dict[str, float]:
 
 
 def settled(dts=(0.006, 0.003, 0.0015), couplings=("first", "second"), h: float = 1 / 20, mesh: float = 0.075,
-            matched_reinit: bool = False, outside: str | None = None) -> str:
+            matched_reinit: bool = False, outside: str | None = None, mesh_motion: str | None = None) -> str:
     """The settled-state ladder; ``matched_reinit`` reinitialises at the same times at every dt (every
-    ``10 dt_0 / dt`` steps), ``outside`` sets ``method.fe.outside``."""
+    ``10 dt_0 / dt`` steps), ``outside`` sets ``method.fe.outside``, ``mesh_motion``
+    ``method.fe.mesh_motion``."""
     base = SETTLED[:4] + [f"grid.h={h!r}", f"method.fe.mesh_size={mesh!r}"]
     if outside is not None:
         base.append(f'method.fe.outside="{outside}"')
+    if mesh_motion is not None:
+        base.append(f'method.fe.mesh_motion="{mesh_motion}"')
     lines = ["| coupling | dt | steps | CPU s | area | perimeter | vx | d area | d perimeter | d vx |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     rates = []
@@ -132,6 +137,7 @@ def main() -> None:
     ap.add_argument("--settled", action="store_true")
     ap.add_argument("--matched-reinit", action="store_true", help="settled: reinitialise at the same times at every dt")
     ap.add_argument("--outside", choices=("extrapolate", "b0"), help="settled: method.fe.outside")
+    ap.add_argument("--mesh-motion", choices=("ale", "remesh"), help="settled: method.fe.mesh_motion")
     ap.add_argument("--couplings", nargs="+", default=["first", "second"], choices=("first", "second"))
     ap.add_argument("--dts", nargs="+", type=float, default=[0.006, 0.003, 0.0015],
                     help="settled: the ladder of fixed steps")
@@ -141,7 +147,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.settled:
         print(settled(dts=tuple(args.dts), h=args.h, mesh=args.mesh, matched_reinit=args.matched_reinit,
-                      outside=args.outside,
+                      outside=args.outside, mesh_motion=args.mesh_motion,
                       couplings=tuple(args.couplings)))
     if args.circle:
         print(circle())

@@ -61,21 +61,22 @@ def test_moving_disk_order_in_dt(scheme, order, meshes_dir):
         assert rate >= order - 0.2, f"{scheme} {field}: rate in dt {rate:.2f}; {rows}"
 
 
-#: docs/fe_solver.md, ``benchmarks/bench_fe_coupling.py --settled --couplings second --dts 0.006 0.003 0.0015
-#: 0.00075``: the settled means' differences between consecutive dt, on the row of the smaller dt.
-SETTLED_DIFFS = ((0.003, 0.0015, 0.00075), {"area": (3.272e-03, 1.034e-03, 4.146e-05),
-                                            "perimeter": (8.276e-03, 2.609e-03, 1.043e-04)})
+#: docs/fe_solver.md, ``benchmarks/bench_fe_coupling.py --settled --couplings second --mesh-motion remesh
+#: --dts 0.006 0.003 0.0015 0.00075``: the settled means' differences between consecutive dt, on the row of
+#: the smaller dt.
+SETTLED_DIFFS = ((0.003, 0.0015, 0.00075), {"area": (3.439e-03, 1.054e-03, 1.229e-04),
+                                            "perimeter": (8.705e-03, 2.663e-03, 3.102e-04)})
 
 
 @pytest.mark.slow
 def test_settled_state_self_convergence_in_dt():
     """The circle in a following 3 x 3 window (h = 1/20, mesh 0.075) to T = 1.2, second-order coupling: the
-    means of area and perimeter over t in [0.9, 1.2] at dt = 6e-3, 3e-3, 1.5e-3. Measured
-    (``benchmarks/bench_fe_coupling.py --settled --couplings second --dts ...``, docs/fe_solver.md):
-    differences 3.3e-3, 1.0e-3 in area (order 1.66), then 4.1e-5 at dt = 7.5e-4 (order 3.2 over the four
-    levels: the first three are not asymptotic; docs/bench/bench_fe_coupling.md: 1.66 and 1.67 over the
-    three); asserted: 1.7 - 0.2 for the first three and, for the last difference, the fitted model of the
-    ladder continued to dt = 7.5e-4 (:data:`SETTLED_DIFFS`)."""
+    means of area and perimeter over t in [0.9, 1.2] at dt = 6e-3, 3e-3, 1.5e-3, remeshed every step. Measured
+    (``benchmarks/bench_fe_coupling.py --settled --couplings second --mesh-motion remesh --dts ...``,
+    docs/fe_solver.md): differences 3.4e-3, 1.1e-3 in area (order 1.71), then 1.2e-4 at dt = 7.5e-4 (order
+    2.4 over the four levels: the first three are not asymptotic); asserted: 1.7 - 0.2 for the first three
+    and, for the last difference, the fitted model of the ladder continued to dt = 7.5e-4
+    (:data:`SETTLED_DIFFS`)."""
     import importlib.util
 
     from conftest import REPO
