@@ -99,6 +99,25 @@ def _hamiltonian(a, b, c, d, s):  # pragma: no cover - compiled
     return math.sqrt(gx + gy)
 
 
+@njit(cache=True, inline="always")
+def _eno2_differences(psi, i, j, im, ip, im2, ip2, jm, jp, jm2, jp2, h):  # pragma: no cover - compiled
+    """The ENO2 one-sided differences at node ``(i, j)``: backward and forward in x, backward and forward
+    in y (``im, ip, im2, ip2, jm, ...``: the neighbours' indices, clamped at the edge)."""
+    p = psi[i, j]
+    # second differences at i-1, i, i+1 (times h^2)
+    c = psi[ip, j] - 2.0 * p + psi[im, j]
+    cm = p - 2.0 * psi[im, j] + psi[im2, j]
+    cp = psi[ip2, j] - 2.0 * psi[ip, j] + p
+    a = (p - psi[im, j] + 0.5 * _M(cm, c)) / h
+    b = (psi[ip, j] - p - 0.5 * _M(c, cp)) / h
+    c = psi[i, jp] - 2.0 * p + psi[i, jm]
+    cm = p - 2.0 * psi[i, jm] + psi[i, jm2]
+    cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
+    cc = (p - psi[i, jm] + 0.5 * _M(cm, c)) / h
+    d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
+    return a, b, cc, d
+
+
 @njit(cache=True, error_model="numpy")
 def _godunov(psi, s, h, out, moving):  # pragma: no cover - compiled
     """out = Godunov |grad psi| upwinded for motion with the sign of s (ENO2 one-sided differences);
@@ -117,18 +136,7 @@ def _godunov(psi, s, h, out, moving):  # pragma: no cover - compiled
             jp = min(j + 1, ny - 1)
             jm2 = max(j - 2, 0)
             jp2 = min(j + 2, ny - 1)
-            p = psi[i, j]
-            # second differences at i-1, i, i+1 (times h^2)
-            c = psi[ip, j] - 2.0 * p + psi[im, j]
-            cm = p - 2.0 * psi[im, j] + psi[im2, j]
-            cp = psi[ip2, j] - 2.0 * psi[ip, j] + p
-            a = (p - psi[im, j] + 0.5 * _M(cm, c)) / h
-            b = (psi[ip, j] - p - 0.5 * _M(c, cp)) / h
-            c = psi[i, jp] - 2.0 * p + psi[i, jm]
-            cm = p - 2.0 * psi[i, jm] + psi[i, jm2]
-            cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
-            cc = (p - psi[i, jm] + 0.5 * _M(cm, c)) / h
-            d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
+            a, b, cc, d = _eno2_differences(psi, i, j, im, ip, im2, ip2, jm, jp, jm2, jp2, h)
             out[i, j] = _hamiltonian(a, b, cc, d, s[i, j])
 
 

@@ -74,15 +74,25 @@ def polygon_signed_area(p: NDArray[np.float64]) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
-def _clean(p: NDArray[np.float64], tol: float) -> NDArray[np.float64]:
-    if len(p) > 1 and np.all(np.abs(p[0] - p[-1]) <= tol):
-        p = p[:-1]
-    keep = np.ones(len(p), dtype=bool)
-    keep[1:] = np.any(np.abs(np.diff(p, axis=0)) > tol, axis=1)
-    p = p[keep]
-    if len(p) > 1 and np.all(np.abs(p[0] - p[-1]) <= tol):
-        p = p[:-1]
-    return p
+@njit(cache=True)
+def _clean(p, tol):  # pragma: no cover - compiled
+    """The polygon ``p`` without its repeated end point and its consecutive duplicate vertices (closer than
+    ``tol`` in both coordinates), a new array."""
+    n = p.shape[0]
+    if n > 1 and abs(p[0, 0] - p[n - 1, 0]) <= tol and abs(p[0, 1] - p[n - 1, 1]) <= tol:
+        n -= 1
+    keep = np.empty(n, np.bool_)
+    for m in range(n):
+        keep[m] = m == 0 or abs(p[m, 0] - p[m - 1, 0]) > tol or abs(p[m, 1] - p[m - 1, 1]) > tol
+    out = np.empty((int(keep.sum()), 2))
+    k = 0
+    for m in range(n):
+        if keep[m]:
+            out[k, 0], out[k, 1] = p[m, 0], p[m, 1]
+            k += 1
+    if k > 1 and abs(out[0, 0] - out[k - 1, 0]) <= tol and abs(out[0, 1] - out[k - 1, 1]) <= tol:
+        k -= 1
+    return out[:k].copy()
 
 
 @njit(cache=True, inline="always")
@@ -293,20 +303,7 @@ def _to_xy_clean(c, i0, j0, x0, y0, h, tol):  # pragma: no cover - compiled
     for m in range(n):
         p[m, 0] = x0 + (c[m, 0] + i0) * h
         p[m, 1] = y0 + (c[m, 1] + j0) * h
-    if n > 1 and abs(p[0, 0] - p[n - 1, 0]) <= tol and abs(p[0, 1] - p[n - 1, 1]) <= tol:
-        n -= 1
-    keep = np.empty(n, np.bool_)
-    for m in range(n):
-        keep[m] = m == 0 or abs(p[m, 0] - p[m - 1, 0]) > tol or abs(p[m, 1] - p[m - 1, 1]) > tol
-    out = np.empty((int(keep.sum()), 2))
-    k = 0
-    for m in range(n):
-        if keep[m]:
-            out[k, 0], out[k, 1] = p[m, 0], p[m, 1]
-            k += 1
-    if k > 1 and abs(out[0, 0] - out[k - 1, 0]) <= tol and abs(out[0, 1] - out[k - 1, 1]) <= tol:
-        k -= 1
-    return out[:k].copy()
+    return _clean(p, tol)
 
 
 def _find_contours(field: NDArray[np.float64]) -> list[NDArray[np.float64]] | None:
@@ -381,7 +378,7 @@ def contour_set(psi: NDArray[np.float64], grid: Grid, *, edge: str = "close") ->
             if len(p) < 3:
                 continue
             a = polygon_signed_area(p)
-            polys.append(np.ascontiguousarray(p))
+            polys.append(p)
             areas.append(a)
     order = np.argsort(-np.abs(np.asarray(areas)), kind="stable")
     polys = [polys[k] for k in order]

@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from .advect import _M, _godunov, _hamiltonian
+from .advect import _M, _eno2_differences, _godunov, _hamiltonian
 from .grid import Grid, spacing
 
 __all__ = ["reinitialize", "interface_displacement", "restore_area"]
@@ -326,21 +326,15 @@ def _rhs_dmg(psi, S, frac, kind, h, out):  # pragma: no cover - compiled
             jp = min(j + 1, ny - 1)
             jm2 = max(j - 2, 0)
             jp2 = min(j + 2, ny - 1)
+            if kd == 1:  # no interface next to the node: the ENO2 one-sided differences
+                a, b, cc, d = _eno2_differences(psi, i, j, im, ip, im2, ip2, jm, jp, jm2, jp2, h)
+                s = S[i, j]
+                out[i, j] = s * (1.0 - _hamiltonian(a, b, cc, d, s))
+                continue
             p = psi[i, j]
             c = psi[ip, j] - 2.0 * p + psi[im, j]
             cm = p - 2.0 * psi[im, j] + psi[im2, j]
             cp = psi[ip2, j] - 2.0 * psi[ip, j] + p
-            if kd == 1:  # no interface next to the node: the ENO2 one-sided differences
-                a = (p - psi[im, j] + 0.5 * _M(cm, c)) / h
-                b = (psi[ip, j] - p - 0.5 * _M(c, cp)) / h
-                c = psi[i, jp] - 2.0 * p + psi[i, jm]
-                cm = p - 2.0 * psi[i, jm] + psi[i, jm2]
-                cp = psi[i, jp2] - 2.0 * psi[i, jp] + p
-                cc = (p - psi[i, jm] + 0.5 * _M(cm, c)) / h
-                d = (psi[i, jp] - p - 0.5 * _M(c, cp)) / h
-                s = S[i, j]
-                out[i, j] = s * (1.0 - _hamiltonian(a, b, cc, d, s))
-                continue
             fxp, fxm, fyp, fym = frac[0, i, j], frac[1, i, j], frac[2, i, j], frac[3, i, j]
             if fxm > 0.0:  # interface between i-1 and i: psi = 0 there (Dirichlet)
                 a = p / (fxm * h) + 0.5 * fxm * _minmod(c, cm) / h
