@@ -117,7 +117,7 @@ def test_second_order_step_with_b_runs_and_resumes(tmp_path):
     while st.t < 0.02 - 1e-12:
         st.advance(min(dt, 0.02 - st.t))
         rows.append(st.diagnostics())
-    assert st._flux_start is not None and np.all(st._flux_start.values.values > 0)
+    assert st.state.flux_start is not None and np.all(st.state.flux_start.values.values > 0)
     assert rows[-1]["flux_integral"] > 0 and rows[-1]["newton_its"] <= 4  # b < b0 inside: d b/d n > 0
     # dA/dt against the exact area rate averaged over the two stages (which carries the flux integral, ~0.75):
     # the fitted model of its table over h (``python -m fem_cell.fe.verify --balances``, second ladder, mesh = h)
@@ -126,8 +126,8 @@ def test_second_order_step_with_b_runs_and_resumes(tmp_path):
     assert max(abs(r["area_balance"]) for r in rows[1:]) < bound, (rows, bound)
     st.save_state(tmp_path / "ck.npz")
     st2 = load_stepper(sc, tmp_path / "ck.npz")
-    assert np.array_equal(st2._flux_start.values.points, st._flux_start.values.points)
-    np.testing.assert_array_equal(st2._flux_start.values.values, st._flux_start.values.values)
+    assert np.array_equal(st2.state.flux_start.values.points, st.state.flux_start.values.points)
+    np.testing.assert_array_equal(st2.state.flux_start.values.values, st.state.flux_start.values.values)
     # the resumed step is the uninterrupted run's next step (the kept flux starts it; gmsh is deterministic)
     st.advance(dt)
     st2.advance(dt)

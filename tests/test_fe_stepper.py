@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -208,16 +209,15 @@ def test_newton_failure_is_a_clear_solver_failure():
 def test_topology_change_is_reported():
     st = make_stepper(_scene(terms=("protrusion", "curvature")))
     X, Y = st.grid.mesh()
-    st.psi = np.minimum(np.hypot(X + 0.5, Y) - 0.3, np.hypot(X - 0.5, Y) - 0.3)
-    st._contour_cache = None
+    st.state = replace(st.state, psi=np.minimum(np.hypot(X + 0.5, Y) - 0.3, np.hypot(X - 0.5, Y) - 0.3))
     with pytest.raises(SolverFailure, match="split into 2 pieces"):
         st.advance(st.suggested_dt())
 
 
 def test_leaving_the_grid_is_reported():
     st = make_stepper(_scene(terms=("protrusion", "curvature")))
-    st.psi = signed_distance(st.grid, np.array([[1.5, -0.5], [2.5, -0.5], [2.5, 0.5], [1.5, 0.5]]))
-    st._contour_cache = None
+    st.state = replace(st.state, psi=signed_distance(st.grid, np.array([[1.5, -0.5], [2.5, -0.5], [2.5, 0.5],
+                                                                         [1.5, 0.5]])))
     with pytest.raises(SolverFailure, match="edge of the grid"):
         st.advance(st.suggested_dt())
 
@@ -234,7 +234,7 @@ def test_fields_and_state_round_trip(short_run, tmp_path):
     ck = tmp_path / "state.npz"
     st.save_state(ck)
     st2 = load_stepper(st.scene, ck)
-    assert st2.t == st.t and st2.steps == st.steps and st2.control.cap == st.control.cap
+    assert st2.t == st.t and st2.steps == st.steps and st2.state.dt_cap == st.state.dt_cap
     assert np.array_equal(st2.psi, st.psi)
     # b dof by dof, matched by coordinates (the same saved contour gives the same mesh)
     from scipy.spatial import cKDTree
@@ -244,7 +244,7 @@ def test_fields_and_state_round_trip(short_run, tmp_path):
     assert dist.max() < 1e-12
     np.testing.assert_array_equal(st2.solver.b1.x.array, st.solver.b1.x.array[idx])
     np.testing.assert_array_equal(st2.solver.b2.x.array, st.solver.b2.x.array[idx])
-    assert st2.solver.dt_prev == st.solver.dt_prev and st2.solver._have_b2 == st.solver._have_b2
+    assert st2.solver.dt_prev == st.solver.dt_prev and st2.solver.have_b2 == st.solver.have_b2
     # a checkpoint of another grid is refused in one line
     other = st.scene.with_changes(**{"grid.h": st.scene.h / 2})
     with pytest.raises(SceneError, match="the checkpoint's grid .* differs from the scene's"):

@@ -44,7 +44,7 @@ from .transfer import OUTSIDE_RULES, TRANSFER_RULES, TransferInfo, transfer
 from ..model import ModelParams
 from ..scene import SCHEMA, default
 
-__all__ = ["NewtonInfo", "TransferInfo", "ActinSolver", "solve_steady", "TIME_SCHEMES"]
+__all__ = ["NewtonInfo", "TransferInfo", "Levels", "ActinSolver", "solve_steady", "TIME_SCHEMES"]
 
 log = logging.getLogger(__name__)
 
@@ -74,6 +74,30 @@ class NewtonInfo(NamedTuple):
     increment: float
     residual: float
     reason: str
+
+
+class Levels(NamedTuple):
+    """The time levels of b that the next step starts from (copies), as a checkpoint saves them.
+
+    Attributes
+    ----------
+    b1 : ndarray
+        ``b^n``, the last accepted b, at the dofs.
+    b2 : ndarray
+        ``b^{n-1}`` (BDF2's second level).
+    dofs : (n, 2) ndarray
+        The dof coordinates of the current mesh.
+    have_b2 : bool
+        Whether ``b2`` takes part in the next BDF2 step.
+    dt_prev : float or None
+        The step that made ``b1`` from ``b2``.
+    """
+
+    b1: np.ndarray
+    b2: np.ndarray
+    dofs: np.ndarray
+    have_b2: bool
+    dt_prev: float | None
 
 
 class ActinSolver:
@@ -332,6 +356,30 @@ class ActinSolver:
     def mass(self) -> float:
         """``integral of b dx`` on the current mesh."""
         return self._mass(self.b)
+
+    @property
+    def have_b2(self) -> bool:
+        """Whether ``b2`` is a level of the next BDF2 step (not after the first step or :meth:`reset_history`)."""
+        return self._have_b2
+
+    def levels(self) -> Levels:
+        """The levels the next step starts from (copies), with the dof coordinates they are at."""
+        return Levels(self.b1.x.array.copy(), self.b2.x.array.copy(), self.V.tabulate_dof_coordinates()[:, :2],
+                      self._have_b2, self.dt_prev)
+
+    def set_levels(self, b1: np.ndarray, b2: np.ndarray | None = None, have_b2: bool = False,
+                   dt_prev: float | None = None) -> None:
+        """Set the levels on the current mesh by hand (a checkpoint's :meth:`levels`, read at this mesh's dofs).
+
+        ``b`` starts from ``b1``; without ``b2`` the second level and its flags are left as they are.
+        """
+        self.b1.x.array[:] = b1
+        self.b.x.array[:] = b1
+        if b2 is not None:
+            self.b2.x.array[:] = b2
+            self._have_b2 = bool(have_b2)
+            self.dt_prev = dt_prev
+        self._flux = None  # b set by hand: a flux kept from before is not its
 
     def reset_history(self) -> None:
         """Forget ``b2`` (the next BDF2 step is backward Euler)."""

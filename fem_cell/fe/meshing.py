@@ -47,12 +47,18 @@ from ..gmsh_geo import gmsh_set as _gmsh_set
 from ..shapes import polygon_area, self_intersections
 from .spline import PeriodicSpline
 
-__all__ = ["ResampledBoundary", "CellMesh", "resample_polygon", "boundary_moments", "mesh_polygon", "mesh_geo",
-           "gmsh_initialize", "gmsh_triangulate", "BOUNDARY_FORMS"]
+__all__ = ["CONTOUR_THIN", "ResampledBoundary", "CellMesh", "resample_polygon", "boundary_moments", "mesh_polygon",
+           "mesh_geo", "gmsh_initialize", "gmsh_triangulate", "BOUNDARY_FORMS"]
 
 log = logging.getLogger(__name__)
 
 _model_ids = itertools.count()
+
+
+#: The FE stepper's ``thin`` of :func:`resample_polygon`, in grid cells: marching squares puts contour vertices a
+#: tiny fraction of a cell apart where the contour passes near a grid node, and an interpolating spline through
+#: them wiggles (its derivatives amplify the vertices' O(h^2) errors by one over their spacing).
+CONTOUR_THIN = 0.25
 
 
 class ResampledBoundary(NamedTuple):

@@ -39,7 +39,7 @@ from ..levelset.extension import INTERPOLATIONS
 from ..levelset.grid import Grid
 from ..model import ModelParams
 from ..scene import SCHEMA
-from .meshing import boundary_moments, resample_polygon
+from .meshing import CONTOUR_THIN, boundary_moments, resample_polygon
 
 __all__ = ["LevelSetMotion", "Predicted", "REINIT_BAND", "REINIT_AREAS", "cubic_contour_area"]
 
@@ -81,7 +81,7 @@ def cubic_contour_area(psi: NDArray[np.float64], grid: Grid) -> tuple[float, flo
     cs = contour_set(psi, grid)
     if cs.n_components != 1 or cs.n_holes:
         return None
-    rb = resample_polygon(refine_contour(cs.polygons[0], psi, grid), grid.h, thin=0.25 * grid.h)
+    rb = resample_polygon(refine_contour(cs.polygons[0], psi, grid), grid.h, thin=CONTOUR_THIN * grid.h)
     return boundary_moments(rb)[0], rb.length
 
 

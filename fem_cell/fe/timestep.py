@@ -39,11 +39,13 @@ class StepControl:
         Advective CFL number.
     h : float
         Grid spacing of the level set.
+    cap : float
+        The previous step's limit (:attr:`cap`; ``inf`` for the first step).
     """
 
-    def __init__(self, cfl: float, h: float):
+    def __init__(self, cfl: float, h: float, cap: float = math.inf):
         self.cfl, self.h = float(cfl), float(h)
-        self.cap = math.inf
+        self.cap = float(cap)
 
     def limit(self, vmax: float) -> float:
         """``cfl h / max|V|``."""
