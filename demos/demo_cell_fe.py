@@ -1,22 +1,27 @@
 # # A crawling cell by finite elements, with ParaView output
 #
 # This demo shows how to run fem_cell's finite-element moving-boundary solver
-# on one cell and inspect the result in ParaView. Each time step:
+# on one cell and inspect the result in ParaView. Each time step (the
+# defaults of the scene schema, ``fem-cell check`` lists them):
 #
-# 1. the zero contour of the level set psi (background grid) is meshed by
-#    gmsh (triangles of the scene's mesh size);
-# 2. b is carried over from the previous mesh and advanced by one implicit
-#    step of
+# 1. the speed V_n at the boundary of the level set psi (background grid):
+#    the boundary flux |grad b| of the last b, the curvature kappa and the
+#    normal angle phi give
+#
+#        V_n = (beta/s0^2 - Vd/2) + (beta/s0^2 + Vd/2) cos(phi) - C2 kappa - |grad b|;
+#
+# 2. V_n is extended off the boundary, and psi is moved by the Godunov scheme
+#    with WENO5 differences and a semi-implicit curvature step to a predicted
+#    psi*;
+# 3. the cell mesh follows the zero contour of psi*: its nodes are moved onto
+#    it (gmsh makes a new mesh, and b is carried over, only when the triangles
+#    have drifted too far), and b is advanced by one implicit BDF2 step of
 #
 #        b_t = Laplacian(b^2/2) - gamma b   in Omega,   b = b0 on dOmega,
 #
 #    solved by Newton's method in DOLFINx;
-# 3. the boundary flux |grad b| (variationally consistent), the curvature
-#    kappa and the normal angle phi give the normal speed
-#
-#        V_n = (beta/s0^2 - Vd/2) + (beta/s0^2 + Vd/2) cos(phi) - C2 kappa - |grad b|;
-#
-# 4. V_n is extended off the boundary and psi is advanced by ENO2.
+# 4. psi is corrected with the average of the speeds at psi and at psi*
+#    (Heun's method for the whole coupled step: second order in time).
 #
 # Outputs (under ``out_cell_fe/``): ``diagnostics.csv``, ``summary.json``,
 # ``boundary.pvd`` (the boundary over time), ``fields/`` (b on the moving

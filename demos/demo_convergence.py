@@ -6,8 +6,11 @@
 #
 # * the finite-difference reference (the paper's method: FTCS for b,
 #   ENO2/Heun for the level set psi) at three grids, dt = h^2/(5 b0);
-# * the finite-element method (gmsh remesh + DOLFINx Newton each step) with
-#   P1 and P2 elements at four mesh sizes, dt from the level-set CFL.
+# * the finite-element method with its defaults (Heun's coupling of the level
+#   set and b, b by BDF2 and DOLFINx Newton on a mesh that moves with the
+#   boundary, WENO5 transport of psi) with P1 elements, and with curved P2
+#   elements (remeshed by gmsh every step), at four mesh sizes, dt from the
+#   level-set CFL.
 #
 # The model (scaled, C1/xi = 1):
 #

@@ -134,6 +134,9 @@ class FDStepper:
         self._P = math.nan
         self._bmax = -math.inf  # largest b since the last diagnostics (the maximum-principle margin)
         self._last_dt = math.nan
+        #: (t, area, mass, perimeter, flux) of the previous diagnostics row (its balances)
+        self._balance_prev: tuple[float, float, float, float, float] | None = None
+        self._pvd = None  # the field collection of the output folder
         log.info("fd: %d x %d nodes, h = %.6g, default dt = %.6g, options %s", *self.grid.shape, self.h,
                  self.suggested_dt(), self.opts)
         self.timer = StageTimer(STAGES)
@@ -257,7 +260,7 @@ class FDStepper:
         b = np.where(psi < 0.0, self.b, p.b0)
         mass = float((b * (1.0 - smoothed_heaviside(psi, eps))).sum() * h * h)
         now = (self.t, area, mass, perimeter, flux)
-        prev, self._balance_prev = getattr(self, "_balance_prev", None), now
+        prev, self._balance_prev = self._balance_prev, now
         out: dict[str, float | None] = {"flux_integral": flux, "mass": mass, "area_balance": None,
                                         "mass_balance": None}
         if prev is None or self.t <= prev[0]:
@@ -285,7 +288,7 @@ class FDStepper:
         f = write_image_vti(out_dir / f"fd_{index:04d}.vti", (self.grid.x0, self.grid.y0), self.h,
                             {"psi": self.psi, "b": self.b, "grad_b": self._gradb, "V": self._V})
         # one collection per output folder, kept across calls (a new one each call listed only the last file)
-        pvd = getattr(self, "_pvd", None)
+        pvd = self._pvd
         if pvd is None or pvd.path != out_dir / "fd.pvd":
             pvd = self._pvd = PVDCollection(out_dir / "fd.pvd", append=index > 0)
         pvd.add(self.t, f)
@@ -302,7 +305,7 @@ class FDStepper:
         are saved too, so that a resumed run writes the same rows as one
         that was never stopped (read back by :func:`load_stepper`).
         """
-        prev = getattr(self, "_balance_prev", None)
+        prev = self._balance_prev
         np.savez(Path(path), psi=self.psi, b=self.b, t=self.t, steps=self.steps,
                  grid=np.array([self.grid.x0, self.grid.y0, self.grid.h, self.grid.nx, self.grid.ny]),
                  bmax=self._bmax, balance_prev=np.array(prev if prev is not None else [], dtype=float))

@@ -157,6 +157,7 @@ class ActinSolver:
         self._dof_nodes = None
         self.cell_mesh: CellMesh | None = None
         self.dt_prev: float | None = None  # step size that produced b1 from b2
+        self._last_dt: float | None = None  # the last converged step (dt_prev once accepted)
         self._have_b2 = False
         self._flux: BoundaryFlux | None = None
         self._A = self._F = self._du = None
@@ -468,7 +469,7 @@ class ActinSolver:
         self._have_b2 = self.scheme == "bdf2"
         if self.ale:
             self._G2, self._G1 = self._G1, self._geometry().copy()
-        self.dt_prev = getattr(self, "_last_dt", None)
+        self.dt_prev = self._last_dt
 
     def solve_steady(self, k: float = 0.0, b_init: Any = None) -> NewtonInfo:
         """Solve ``f div(b grad b) + k b_x - gamma b = 0``, ``b = b0`` on the boundary.
