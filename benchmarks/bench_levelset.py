@@ -60,12 +60,12 @@ def bench(h: float, repeat: int) -> dict[str, float]:
     dt = 0.25 * h
     cont = contour_set(psi, g).polygons[0]
     vals = np.cos(np.arctan2(cont[:, 1], cont[:, 0]))
-    si = SemiImplicitCurvature(g, dt, 1.0)
+    si = SemiImplicitCurvature(g, dt, 1.0, order=2, transport="eno2")
     nb = NarrowBand(g, 20.0)
     psi_c = nb.clamp(psi.copy())  # the FE stepper's psi: clamped 20 cells out
     r = {
         "advect_eno2 (paper, Heun)": timeit(lambda: advect_eno2(psi, U1, U2, h, dt), repeat),
-        "advect_normal (Godunov, Heun)": timeit(lambda: advect_normal(psi, V, h, dt), repeat),
+        "advect_normal (Godunov, Heun)": timeit(lambda: advect_normal(psi, V, h, dt, "eno2"), repeat),
         "advect_normal (Godunov WENO5, Heun)": timeit(lambda: advect_normal(psi, V, h, dt, "weno5"), repeat),
         "normal_angle + curvature": timeit(lambda: (normal_angle(psi, g), curvature(psi, g)), repeat),
         "area_subcell": timeit(lambda: area_subcell(psi, g), repeat),
@@ -76,12 +76,12 @@ def bench(h: float, repeat: int) -> dict[str, float]:
         "reinitialize band 50 (paper)": timeit(lambda: reinitialize(psi, g, band=50), repeat // 20),
         "extend_from_boundary band 10": timeit(lambda: extend_from_boundary(g, psi, cont, vals, band=10), repeat),
         "extend_from_boundary all": timeit(lambda: extend_from_boundary(g, psi, cont, vals), repeat),
-        "SemiImplicitCurvature build": timeit(lambda: SemiImplicitCurvature(g, dt, 1.0), 5),
+        "SemiImplicitCurvature build": timeit(lambda: SemiImplicitCurvature(g, dt, 1.0, order=2, transport="eno2"), 5),
         "SemiImplicitCurvature.step": timeit(lambda: si.step(psi, V), repeat // 5),
         "narrow band (20 cells): extension + ENO2/Heun + semi-implicit step": timeit(
-            lambda: nb.advance(psi_c, cont, vals, dt, 1.0), repeat // 5),
+            lambda: nb.advance(psi_c, cont, vals, dt, 1.0, "eno2", 2), repeat // 5),
         "whole grid: extension + ENO2/Heun + semi-implicit step": timeit(
-            lambda: si.step(advect_normal(psi_c, extend_from_boundary(g, psi_c, cont, vals, band=30), h, dt)),
+            lambda: si.step(advect_normal(psi_c, extend_from_boundary(g, psi_c, cont, vals, band=30), h, dt, "eno2")),
             repeat // 5),
         "narrow band: reinitialize band 20": timeit(lambda: nb.reinit(psi_c), repeat // 10),
         "whole grid: reinitialize band 20": timeit(lambda: reinitialize(psi_c, g, band=20), repeat // 10),

@@ -34,6 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import GeoFileError
+from .schema import default
+from .shapes import polygon_area, self_intersections
 
 __all__ = ["gmsh_initialize", "meshes_dir", "geo_parameters", "open_geo", "GeoModel", "geo_boundary",
            "PARAMETER_PREFIX"]
@@ -274,7 +276,7 @@ def _curve_points(gmsh: Any, curve: int, t: NDArray[np.float64]) -> NDArray[np.f
     return np.asarray(gmsh.model.getValue(1, abs(curve), t), dtype=float).reshape(-1, 3)[:, :2]
 
 
-def geo_boundary(path: str | Path, n: int = 2000, **params: float) -> NDArray[np.float64]:
+def geo_boundary(path: str | Path, n: int = default("shape.n_points"), **params: float) -> NDArray[np.float64]:
     """The boundary of a ``.geo`` file's surface as a closed counter-clockwise polygon of about ``n`` vertices.
 
     The vertices lie on gmsh's curves (the exact arcs of a ``Circle`` or ``Ellipse``, the spline of a
@@ -295,8 +297,6 @@ def geo_boundary(path: str | Path, n: int = 2000, **params: float) -> NDArray[np
     GeoFileError
         As :func:`open_geo`, and a boundary that intersects itself.
     """
-    from .shapes import polygon_area, self_intersections
-
     if int(n) < 3:
         raise ValueError(f"n must be at least 3, got {n}")
     with open_geo(path, **params) as g:

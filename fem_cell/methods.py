@@ -12,6 +12,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
+from .errors import SceneError
+
 if TYPE_CHECKING:  # pragma: no cover
     from .scene import Scene
 
@@ -34,8 +36,6 @@ def solver_module(method: str) -> ModuleType:
     except ModuleNotFoundError as exc:
         if (exc.name or "").split(".")[0] != "dolfinx":
             raise
-        from .errors import SceneError
-
         raise SceneError(f"method.name = {method!r} needs DOLFINx, which is not installed (Debian: apt install "
                          "python3-dolfinx, or bash .ci/setup.sh); allowed without it: "
                          f"{', '.join(repr(m) for m in METHODS if m != method)}") from None

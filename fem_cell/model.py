@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .scene import FLUX_FORMS, TERMS, default, derived_Vd
+from .schema import FLUX_FORMS, TERMS, default, derived_Vd
 
 __all__ = [
     "TERMS",
@@ -43,7 +43,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ModelParams:
-    """Parameters of the scaled model (defaults: the ``[model]`` keys of :data:`fem_cell.scene.SCHEMA`,
+    """Parameters of the scaled model (defaults: the ``[model]`` keys of :data:`fem_cell.schema.SCHEMA`,
     the paper's section 3).
 
     Attributes
@@ -54,7 +54,7 @@ class ModelParams:
         Protrusion strength; the front speed is ``2 beta / s0^2`` (paper: 5).
     Vd : float
         Retraction speed at the rear; default (``None``) ``2 beta / pi^2``, following ``beta``
-        (:func:`fem_cell.scene.derived_Vd`).
+        (:func:`fem_cell.schema.derived_Vd`).
     C2 : float
         Curvature coefficient (paper: 1).
     gamma : float

@@ -25,6 +25,8 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from .schema import SHAPE_KINDS, default
+
 log = logging.getLogger(__name__)
 
 __all__ = [
@@ -39,8 +41,6 @@ __all__ = [
     "write_polygon_file",
     "PolygonFileError",
 ]
-
-SHAPE_KINDS = ("circle", "ellipse", "peanut", "petal", "polygon")
 
 Curve = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
@@ -70,7 +70,8 @@ def _petal(u: NDArray[np.float64]) -> NDArray[np.float64]:
     )
 
 
-def parametric(kind: str, *, radius: float = 0.5, a: float = 0.4, b: float = 0.7) -> Curve:
+def parametric(kind: str, *, radius: float = default("shape.radius"), a: float = default("shape.a"),
+               b: float = default("shape.b")) -> Curve:
     """Return the curve ``u -> (x, y)`` (about the origin) of a seed shape.
 
     Parameters
@@ -96,11 +97,11 @@ def parametric(kind: str, *, radius: float = 0.5, a: float = 0.4, b: float = 0.7
 def shape_polygon(
     kind: str,
     center: tuple[float, float] = (0.0, 0.0),
-    n: int = 2000,
+    n: int = default("shape.n_points"),
     *,
-    radius: float = 0.5,
-    a: float = 0.4,
-    b: float = 0.7,
+    radius: float = default("shape.radius"),
+    a: float = default("shape.a"),
+    b: float = default("shape.b"),
 ) -> NDArray[np.float64]:
     """Sample a seed shape as a closed counter-clockwise polygon of ``n`` vertices."""
     u = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)

@@ -38,12 +38,12 @@ def disk_geo(meshes_dir):
 
 @pytest.fixture(scope="module")
 def steady_p1(disk_geo):
-    return [steady_disk_errors(h, 1, 1, geo=disk_geo) for h in STEADY_HS]
+    return [steady_disk_errors(h, 1, 1, geo=disk_geo, mesh_motion="remesh") for h in STEADY_HS]
 
 
 @pytest.fixture(scope="module")
 def steady_p2_curved(disk_geo):
-    return [steady_disk_errors(h, 2, 2, geo=disk_geo) for h in STEADY_HS]
+    return [steady_disk_errors(h, 2, 2, geo=disk_geo, mesh_motion="remesh") for h in STEADY_HS]
 
 
 def test_steady_disk_p1_b_second_order(steady_p1):
@@ -72,7 +72,8 @@ def test_steady_disk_p2_curved(steady_p2_curved):
 def test_moving_disk_p2_curved_bdf2_second_order(disk_geo):
     """Exact shrinking disk, remeshed every step, dt = h/2: second order in b and in the flux."""
     hs = (0.2, 0.1, 0.05, 0.025)
-    rows = [moving_disk_errors(h, 2 * 2**i, degree=2, order=2, scheme="bdf2", geo=disk_geo) for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 2 * 2**i, degree=2, order=2, scheme="bdf2", geo=disk_geo, mesh_motion="remesh")
+            for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
@@ -95,7 +96,7 @@ def test_moving_disk_p1_bdf2_recovered_transfer_second_order(disk_geo):
     """P1 BDF2, dt = h, the default (recovered) transfer: second order in b and in the flux integral
     (least-squares 2.0 and 2.0 over these levels, the table above)."""
     hs = MOVING_P1_BDF2_HS
-    rows = [moving_disk_errors(h, 2 * 2**i, scheme="bdf2", geo=disk_geo, transfer="recovered")
+    rows = [moving_disk_errors(h, 2 * 2**i, scheme="bdf2", geo=disk_geo, transfer="recovered", mesh_motion="remesh")
             for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_int"):
         rate = _rate(rows, field)
@@ -109,7 +110,8 @@ def test_moving_disk_p1_bdf2_plain_transfer_stalls_where_recovered_converges(dis
     hs = MOVING_P1_BDF2_HS + (0.0125,)
     last = {}
     for rule in ("interpolate", "recovered"):
-        rows = [moving_disk_errors(h, 2 * 2**i, scheme="bdf2", geo=disk_geo, transfer=rule) for i, h in enumerate(hs)]
+        rows = [moving_disk_errors(h, 2 * 2**i, scheme="bdf2", geo=disk_geo, transfer=rule, mesh_motion="remesh")
+                for i, h in enumerate(hs)]
         last[rule] = math.log(rows[-2].b_l2 / rows[-1].b_l2) / math.log(hs[-2] / hs[-1])
     assert last["recovered"] >= 2 - 0.2, last
     assert last["interpolate"] < 1.0, last
@@ -121,7 +123,8 @@ def test_moving_disk_p1_bdf1_first_order_preasymptotic(disk_geo):
     and the asymptotic >= 0.8 on finer levels in the slow tier. The table is of the plain transfer, so
     these runs use it."""
     hs = (0.1, 0.05, 0.025, 0.0125)
-    rows = [moving_disk_errors(h, 2 * 2**i, geo=disk_geo, transfer="interpolate") for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 2 * 2**i, geo=disk_geo, transfer="interpolate", mesh_motion="remesh")
+            for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 0.7, f"{field}: observed rate {rate:.2f}: {rows}"
@@ -131,7 +134,8 @@ def test_moving_disk_p1_bdf1_first_order_preasymptotic(disk_geo):
 @pytest.mark.slow
 def test_moving_disk_p1_bdf1_first_order_asymptotic(disk_geo):
     hs = (0.05, 0.025, 0.0125, 0.00625)
-    rows = [moving_disk_errors(h, 4 * 2**i, geo=disk_geo, transfer="interpolate") for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 4 * 2**i, geo=disk_geo, transfer="interpolate", mesh_motion="remesh")
+            for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 1 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
@@ -141,7 +145,8 @@ def test_moving_disk_p1_bdf1_first_order_asymptotic(disk_geo):
 @pytest.mark.slow
 def test_moving_disk_p2_curved_bdf2_fine(disk_geo):
     hs = (0.1, 0.05, 0.025, 0.0125)
-    rows = [moving_disk_errors(h, 4 * 2**i, degree=2, order=2, scheme="bdf2", geo=disk_geo) for i, h in enumerate(hs)]
+    rows = [moving_disk_errors(h, 4 * 2**i, degree=2, order=2, scheme="bdf2", geo=disk_geo, mesh_motion="remesh")
+            for i, h in enumerate(hs)]
     for field in ("b_l2", "flux_max"):
         rate = _rate(rows, field)
         assert rate >= 2 - 0.2, f"{field}: observed rate {rate:.2f}: {rows}"
@@ -340,7 +345,7 @@ def test_growing_disk_bdf2_needs_the_extrapolated_transfer():
     rates = {}
     for rule in ("extrapolate", "b0"):
         errs = [moving_disk_errors(0.05, n, degree=2, order=1, scheme="bdf2", t0=0.05, t1=0.15,
-                                   outside=rule).flux_int for n in steps]
+                                   outside=rule, mesh_motion="remesh").flux_int for n in steps]
         rates[rule] = (observed_rate([1 / n for n in steps], errs), errs)
     rate, errs = rates["extrapolate"]
     assert rate >= 2 - 0.2, f"extrapolate: observed rate {rate:.2f}, errors {errs}"

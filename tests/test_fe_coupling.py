@@ -13,7 +13,8 @@ import pytest
 
 from conftest import table_bound
 from fe_tables import TABLES
-from fem_cell.fe.verify import DISK_NSTEPS, TIME_DTS, flux_free_circle_dt, moving_disk_errors, observed_rate
+from fem_cell.fe.verify import (DISK_NSTEPS, TIME_DTS, TIME_REINIT_EVERY, flux_free_circle_dt, moving_disk_errors,
+                                observed_rate)
 
 
 def _xc_order(runs):
@@ -28,7 +29,7 @@ def test_flux_free_circle_second_order_in_dt():
     O(h^2) spatial error that every level shares: all three are bounded by the fitted model of the same ladder
     measured at h = 1/15 ... 1/45 (``tests/fe_tables.py``, ``python -m fem_cell.fe.verify --time-h``)."""
     h = 1 / 30
-    runs = flux_free_circle_dt(h, TIME_DTS, "second")
+    runs = flux_free_circle_dt(h, TIME_DTS, "second", reinit_every=TIME_REINIT_EVERY)
     rate = _xc_order(runs)
     assert rate >= 2 - 0.2, f"second-order coupling: xc order in dt {rate:.2f}; {runs}"
     hs, cols = TABLES["flux-free circle dt ladder"]
@@ -42,7 +43,7 @@ def test_flux_free_circle_second_order_in_dt():
 @pytest.mark.slow
 def test_flux_free_circle_first_order_in_dt():
     """The Lie coupling (the speed of t^n over the whole step) is first order in dt: measured 1.04."""
-    runs = flux_free_circle_dt(1 / 30, TIME_DTS, "first")
+    runs = flux_free_circle_dt(1 / 30, TIME_DTS, "first", reinit_every=TIME_REINIT_EVERY)
     rate = _xc_order(runs)
     assert 1 - 0.2 <= rate <= 1 + 0.3, f"first-order coupling: xc order in dt {rate:.2f}; {runs}"
 
@@ -54,7 +55,7 @@ def test_moving_disk_order_in_dt(scheme, order, meshes_dir):
     of the second-order coupling: BDF2 on the geometry at the new time level), dt = 0.2/4 ... 0.2/32.
     Measured rates in dt (meshes of meshes/disk.geo; docs/fe_solver.md, ``python -m fem_cell.fe.verify --time``):
     BDF2 b 2.06, flux integral 2.14; BDF1 0.95 and 0.90."""
-    rows = [moving_disk_errors(0.05, n, 2, 2, scheme, geo=meshes_dir / "disk.geo") for n in DISK_NSTEPS]
+    rows = [moving_disk_errors(0.05, n, 2, 2, scheme, geo=meshes_dir / "disk.geo", mesh_motion="remesh") for n in DISK_NSTEPS]
     dts = [0.2 / n for n in DISK_NSTEPS]
     for field in ("b_l2", "flux_int"):
         rate = observed_rate(dts, [getattr(r, field) for r in rows])

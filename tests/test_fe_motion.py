@@ -23,7 +23,7 @@ def test_reinit_keeps_the_area_of_its_contour(h):
     psi = 0.4 * ((X / 0.45) ** 2 + (Y / 0.7) ** 2 - 1.0)
     motion = LevelSetMotion(ModelParams(), semi_implicit=True)
     a0 = cubic_contour_area(psi, g)[0]
-    plain = motion.reinit(psi, h)
+    plain = motion.reinit(psi, h, area="subcell")
     kept = motion.reinit(psi, h, area="contour")
     moved = abs(cubic_contour_area(plain, g)[0] - a0)
     left = abs(cubic_contour_area(kept, g)[0] - a0)
@@ -50,7 +50,7 @@ def test_contour_reinit_leaves_the_clamp_outside_the_band():
     limit = REINIT_BAND * h
     psi = np.clip(0.4 * ((X / 0.45) ** 2 + (Y / 0.7) ** 2 - 1.0), -limit, limit)  # as the stepper keeps it
     motion = LevelSetMotion(ModelParams(), semi_implicit=True)
-    plain = motion.reinit(psi, h)
+    plain = motion.reinit(psi, h, area="subcell")
     kept = motion.reinit(psi, h, area="contour")
     clamp = np.abs(plain) >= limit
     assert clamp.sum() > 0.3 * clamp.size  # the window's corners lie beyond the band

@@ -43,8 +43,8 @@ def test_block_is_the_band_and_follows_the_cell(setup):
 def test_transport_equals_the_whole_grid_in_the_band(setup):
     g, psi, poly, V, dt = setup
     nb = NarrowBand(g, WIDTH)
-    out, blk = nb.advance(psi, poly, V, dt)
-    ref = advect_normal(psi, extend_from_boundary(g, psi, poly, V), g.h, dt)
+    out, blk = nb.advance(psi, poly, V, dt, transport="eno2", curvature_order=2)
+    ref = advect_normal(psi, extend_from_boundary(g, psi, poly, V), g.h, dt, "eno2")
     band = np.abs(psi) < nb.limit
     # round-off: the closest boundary vertex of a node on the medial axis is a tie, decided by the query order
     assert np.abs(out - ref)[band].max() < 1e-14
@@ -56,9 +56,9 @@ def test_transport_equals_the_whole_grid_in_the_band(setup):
 def test_curvature_motion_equals_the_whole_grid_in_the_band(setup):
     g, psi, poly, V, dt = setup
     nb = NarrowBand(g, WIDTH)
-    out, blk = nb.advance(psi, poly, V, dt, C2=1.0)
-    ref = advect_normal(psi, extend_from_boundary(g, psi, poly, V), g.h, dt)
-    ref = SemiImplicitCurvature(g, dt, 1.0).step(ref)
+    out, blk = nb.advance(psi, poly, V, dt, C2=1.0, transport="eno2", curvature_order=2)
+    ref = advect_normal(psi, extend_from_boundary(g, psi, poly, V), g.h, dt, "eno2")
+    ref = SemiImplicitCurvature(g, dt, 1.0, order=2).step(ref)
     band = np.abs(psi) < nb.limit
     # the implicit solve is cut si_margin cells beyond the block: 1e-13 relative by construction (measured 5e-15)
     assert np.abs(out - ref)[band].max() < 1e-13

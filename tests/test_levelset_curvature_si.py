@@ -53,7 +53,7 @@ def run_explicit(h, c=EXPLICIT_C, t_end=T):
     n = math.ceil(t_end / (c * h * h / C2))
     dt = t_end / n
     for _ in range(n):
-        psi = advect_normal(psi, -C2 * curvature(psi, g, clip=True), h, dt)
+        psi = advect_normal(psi, -C2 * curvature(psi, g, clip=True), h, dt, "eno2")
     return psi, g
 
 
@@ -61,7 +61,7 @@ def run_si(h, dt, band=20, stages=2, scheme="heun", reinit=True):
     """Semi-implicit steps, reinitialised after each (a distance function: the case of the solvers)."""
     g, psi = grid(h)
     n = round(T / dt)
-    stepper = SemiImplicitCurvature(g, T / n, C2, stages=stages, scheme=scheme)
+    stepper = SemiImplicitCurvature(g, T / n, C2, stages=stages, scheme=scheme, order=2, transport="eno2")
     for _ in range(n):
         psi = stepper.step(psi)
         if reinit:
@@ -151,7 +151,7 @@ def test_semi_implicit_allows_advective_steps():
     g, psi = grid(h)
     with np.errstate(all="ignore"):
         for _ in range(200):
-            psi = advect_normal(psi, -C2 * curvature(psi, g, clip=True), h, 1.5 * h * h / C2)
+            psi = advect_normal(psi, -C2 * curvature(psi, g, clip=True), h, 1.5 * h * h / C2, "eno2")
     assert not np.all(np.abs(psi) < 10.0)
 
 
@@ -160,7 +160,7 @@ def test_plane_is_a_fixed_point_and_moves_with_constant_speed():
     X, Y = g.mesh()
     psi = 0.6 * X - 0.8 * Y + 0.1
     dt = 0.0004  # sqrt(dt C2) = one cell
-    stepper = SemiImplicitCurvature(g, dt, 1.0)
+    stepper = SemiImplicitCurvature(g, dt, 1.0, order=2, transport="eno2")
     assert np.max(np.abs(stepper.step(psi) - psi)) < 1e-12
     # with V_rest the constant-extrapolation ghosts of the Godunov term perturb the edge nodes, and the implicit
     # solve spreads that: the 1-D Green's function of I - a L_h (a = dt C2 / h^2) falls by
@@ -263,7 +263,7 @@ def _table():
         psi = psi0.copy()
         with np.errstate(all="ignore"):
             for _ in range(200):
-                psi = advect_normal(psi, -C2 * curvature(psi, g0, clip=True), h, c * h * h / C2)
+                psi = advect_normal(psi, -C2 * curvature(psi, g0, clip=True), h, c * h * h / C2, "eno2")
         print(f"explicit dt = {c} h^2/C2: max|psi| after 200 steps = {np.nanmax(np.abs(psi)):.3g}")
 
 

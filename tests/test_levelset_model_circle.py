@@ -63,7 +63,7 @@ def run(h, perimeter="contour", reinit_every=0, band=10):
     per_fn = PERIMETERS[perimeter]
     for k in range(n):
         V = normal_speed(PARAMS, normal_angle(psi, g), curvature(psi, g, clip=True), per_fn(psi, g))
-        psi = advect_normal(psi, V, h, dt)
+        psi = advect_normal(psi, V, h, dt, "eno2")
         if reinit_every and (k + 1) % reinit_every == 0:
             psi = reinitialize(psi, g, band=band)
     R = math.sqrt(area_subcell(psi, g) / math.pi)

@@ -40,6 +40,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..schema import default
 __all__ = ["GHOSTS", "ghost_code", "ftcs_step", "stable_dt_limit"]
 
 #: Ghost-value rules, in the order of their integer codes in the kernels.
@@ -150,8 +151,8 @@ def ftcs_step(
     b0: float,
     gamma: float,
     diffusion_factor: float = 1.0,
-    ghost: str = "snap",
-    theta_min: float = 0.25,
+    ghost: str = default("method.fd.ghost"),
+    theta_min: float = default("method.fd.theta_min"),
     out: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], float, int]:
     """One FTCS step (3.1) of ``b_t = f Laplacian(b^2/2) - gamma b`` inside ``psi < 0``.

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..levelset.geometry import DELTA_WIDTH
 from ..levelset.geometry import _pad_linear_compiled as _pad_linear
 
 __all__ = ["paper_geometry"]
@@ -87,7 +88,7 @@ def _kernel(psi, h, clip, eps, nxo, nyo, kap):
 
 
 def paper_geometry(
-    psi: NDArray[np.float64], h: float, *, clip: bool = True, eps: float = 1.5, out: tuple | None = None
+    psi: NDArray[np.float64], h: float, *, clip: bool = True, eps: float = DELTA_WIDTH, out: tuple | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]:
     """``(n_x, n_y, phi, kappa, P)`` of psi, as the level-set geometry functions compute them.
 

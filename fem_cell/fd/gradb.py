@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..schema import default
 from .ftcs import _ghost, ghost_code
 
 __all__ = ["OUTSIDE", "grad_b_forward"]
@@ -110,10 +111,10 @@ def grad_b_forward(
     psi: NDArray[np.float64],
     h: float,
     b0: float,
-    ghost: str = "snap",
-    theta_min: float = 0.25,
-    outside: str = "extend",
-    band: float = 6.0,
+    ghost: str = default("method.fd.ghost"),
+    theta_min: float = default("method.fd.theta_min"),
+    outside: str = default("method.fd.gradb_outside"),
+    band: float = default("method.fd.extension_band"),
     out: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """The paper's forward-difference |grad b| at every grid node.

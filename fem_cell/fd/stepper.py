@@ -37,6 +37,7 @@ from ..levelset.advect import advect_eno2
 from ..levelset.contour import zero_contours
 from ..levelset.distance import signed_distance
 from ..levelset.geometry import (
+    DELTA_WIDTH,
     area_subcell,
     area_vertex_count,
     centroid_area,
@@ -243,7 +244,7 @@ class FDStepper:
         """Residuals of the two exact identities, between this call and the previous one.
 
         ``flux_integral`` = integral of |grad b| ds and ``mass`` = integral of
-        b dx on the grid with the smoothed delta/Heaviside of width 1.5 h
+        b dx on the grid with the smoothed delta/Heaviside of half-width ``DELTA_WIDTH h`` (1.5 h)
         (b = b0 outside the cell). With the rates averaged over the interval
         (trapezoid rule, second order in the interval length)::
 
@@ -254,7 +255,7 @@ class FDStepper:
         differences); ``tests/test_fd_stepper.py`` asserts that.
         """
         psi, h, p = self.psi, self.h, self.params
-        eps = 1.5 * h
+        eps = DELTA_WIDTH * h
         gx, gy = np.gradient(psi, h)
         flux = float((self._gradb * smoothed_delta(psi, eps) * np.hypot(gx, gy)).sum() * h * h)
         b = np.where(psi < 0.0, self.b, p.b0)

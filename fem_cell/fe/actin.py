@@ -42,7 +42,7 @@ from .flux import BoundaryFlux, boundary_flux
 from .meshing import CellMesh
 from .transfer import OUTSIDE_RULES, TRANSFER_RULES, TransferInfo, transfer
 from ..model import ModelParams
-from ..scene import SCHEMA, default
+from ..schema import SCHEMA, default
 
 __all__ = ["NewtonInfo", "TransferInfo", "Levels", "ActinSolver", "solve_steady", "TIME_SCHEMES"]
 
@@ -52,6 +52,10 @@ TIME_SCHEMES = SCHEMA["method.fe"]["time_scheme"].choices
 
 #: Relative Newton increment below which the last Jacobian factorisation is reused.
 CHORD_INCREMENT = 1e-4
+
+#: Newton's absolute stop on the residual's norm (Dirichlet rows zeroed), for a start that already solves the
+#: step; the relative stop on the increment is ``method.fe.newton_rtol``.
+NEWTON_ATOL = 1e-12
 
 
 class NewtonInfo(NamedTuple):
@@ -108,7 +112,7 @@ class ActinSolver:
     :meth:`flux`. The forms are compiled on the first mesh only and reused on
     later meshes.
 
-    The defaults are those of the ``[method.fe]`` keys of :data:`fem_cell.scene.SCHEMA`.
+    The defaults are those of the ``[method.fe]`` keys of :data:`fem_cell.schema.SCHEMA`.
 
     Parameters
     ----------
@@ -132,7 +136,7 @@ class ActinSolver:
 
     def __init__(self, params: ModelParams, degree: int = default("method.fe.degree"),
                  scheme: str = default("method.fe.time_scheme"), rtol: float = default("method.fe.newton_rtol"),
-                 atol: float = 1e-12, max_it: int = default("method.fe.newton_max_it"),
+                 atol: float = NEWTON_ATOL, max_it: int = default("method.fe.newton_max_it"),
                  outside: str = default("method.fe.outside"), transfer_rule: str = default("method.fe.transfer"),
                  ale: bool = False):
         if degree not in (1, 2):

@@ -28,6 +28,7 @@ from ..errors import SolverFailure
 from ..levelset.contour import CONTOUR_RULES, contour_set, refine_contour
 from ..levelset.grid import Grid
 from ..model import ModelParams, normal_speed
+from ..schema import default
 from .flux import BoundaryFlux
 from .locate import nearest_index
 from .meshing import ResampledBoundary
@@ -36,8 +37,8 @@ __all__ = ["cell_contour", "BoundarySample", "sample_boundary", "boundary_geomet
            "BoundaryValues", "project_onto", "BoundarySpeed", "boundary_speed"]
 
 
-def cell_contour(psi: NDArray[np.float64], grid: Grid, t: float = 0.0, step: int = 0, rule: str = "linear"
-                 ) -> NDArray[np.float64]:
+def cell_contour(psi: NDArray[np.float64], grid: Grid, t: float = 0.0, step: int = 0,
+                 rule: str = default("method.fe.contour")) -> NDArray[np.float64]:
     """The zero contour of psi as one counter-clockwise polygon ``(N, 2)``.
 
     ``rule`` (:data:`~fem_cell.levelset.contour.CONTOUR_RULES`): the vertices at marching squares'

@@ -38,7 +38,7 @@ from ..levelset.curvature_si import KAPPA_ORDERS
 from ..levelset.extension import INTERPOLATIONS
 from ..levelset.grid import Grid
 from ..model import ModelParams
-from ..scene import SCHEMA
+from ..schema import SCHEMA, default
 from .meshing import CONTOUR_THIN, boundary_moments, resample_polygon
 
 __all__ = ["LevelSetMotion", "Predicted", "REINIT_BAND", "REINIT_AREAS", "cubic_contour_area"]
@@ -104,8 +104,9 @@ class LevelSetMotion:
         (:func:`fem_cell.levelset.curvature_si.kappa_grad_norm`).
     """
 
-    def __init__(self, params: ModelParams, semi_implicit: bool, transport: str = "eno2",
-                 extension: str = "cubic", curvature_order: int = 4):
+    def __init__(self, params: ModelParams, semi_implicit: bool, transport: str = default("method.fe.transport"),
+                 extension: str = default("method.fe.extension"),
+                 curvature_order: int = default("method.fe.curvature_order")):
         if curvature_order not in KAPPA_ORDERS:
             raise ValueError(f"curvature_order must be one of {KAPPA_ORDERS}, got {curvature_order!r}")
         if transport not in SCHEMES:
@@ -197,7 +198,8 @@ class LevelSetMotion:
             out[b] = psi[b] + (0.5 * dt) * (pred.rate[b] + rate[b])
         return out
 
-    def reinit(self, psi: NDArray[np.float64], h: float, area: str = "subcell") -> NDArray[np.float64]:
+    def reinit(self, psi: NDArray[np.float64], h: float, area: str = default("method.fe.reinit_area")
+               ) -> NDArray[np.float64]:
         """Reinitialise in the band, then clamp ``|psi| <= REINIT_BAND h`` beyond it.
 
         psi beyond the band is flat and does not move; the clamp keeps those values of the right sign

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..scene import SCHEMA, Scene, options_from_section
+from ..scene import Scene, options_from_section
+from ..schema import SCHEMA
 
 __all__ = ["FEOptions", "COUPLINGS", "MESH_SMOOTHING", "MESH_BOUNDARY"]
 
@@ -20,7 +21,7 @@ MESH_BOUNDARY = "discrete"
 
 @dataclass(frozen=True)
 class FEOptions:
-    """The ``[method.fe]`` settings; keys, defaults and bounds are those of :data:`fem_cell.scene.SCHEMA`.
+    """The ``[method.fe]`` settings; keys, defaults and bounds are those of :data:`fem_cell.schema.SCHEMA`.
 
     No field has a default of its own: :meth:`from_scene` fills every one from a validated scene.
     """

@@ -34,7 +34,7 @@ from dolfinx import fem
 
 from . import dolfinx_compat as compat
 from .locate import CellLocator
-from ..scene import SCHEMA, default
+from ..schema import SCHEMA, default
 
 __all__ = ["Transferred", "TransferInfo", "transfer"]
 

@@ -4,7 +4,7 @@ Run ``python -m fem_cell.fe.verify`` to print the tables of ``docs/fe_solver.md`
 
 * :func:`steady_disk_errors`: the disk at rest against :func:`~fem_cell.fe.exact.radial_steady`;
 * :func:`moving_disk_errors`: :class:`~fem_cell.fe.exact.ShrinkingDisk` on its
-  prescribed circle ``R(t)``, remeshed every step, b transferred each time.
+  prescribed circle ``R(t)``, remeshed every step (b transferred each time) or with the mesh moved onto it.
 
   Both mesh ``meshes/disk.geo`` (:func:`~fem_cell.fe.meshing.mesh_geo`): gmsh
   meshes the exact circle, so the boundary nodes (and, on order-2 meshes, the
@@ -29,14 +29,16 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
+from ..gmsh_geo import meshes_dir
+from ..model import ModelParams, protrusion_coefficients
+from ..scene import scene_from_dict
+from ..schema import SCHEMA, default
 from . import dolfinx_compat as compat
 from .actin import ActinSolver
-from ..model import ModelParams
-from ..scene import default
 from .ale import MovingMesh
-from .meshing import mesh_geo, resample_polygon
 from .exact import ShrinkingDisk, radial_steady
-from ..gmsh_geo import meshes_dir
+from .meshing import mesh_geo, resample_polygon
+from .stepper import FEStepper
 
 __all__ = ["Errors", "l2_error", "disk_geo", "steady_disk_errors", "moving_disk_errors", "flux_free_circle_errors",
            "DtRun", "flux_free_circle_dt", "time_h_table", "observed_rate", "table", "BalanceRun", "pipeline_balances"]
@@ -92,7 +94,7 @@ def disk_geo() -> Path:
     return meshes_dir() / "disk.geo"
 
 
-def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5,
+def steady_disk_errors(h: float, degree: int = default("method.fe.degree"), order: int = 1, R: float = 0.5,
                        params: ModelParams | None = None, geo: str | Path | None = None) -> Errors:
     """The disk at rest: FE (degree, geometry order) vs the 1D radial solution.
 
@@ -116,11 +118,13 @@ def steady_disk_errors(h: float, degree: int = 1, order: int = 1, R: float = 0.5
     return out
 
 
-def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, scheme: str = "bdf1",
+def moving_disk_errors(h: float, nsteps: int, degree: int = default("method.fe.degree"), order: int = 1,
+                       scheme: str = default("method.fe.time_scheme"),
                        t0: float = 0.3, t1: float = 0.5, disk: ShrinkingDisk | None = None,
                        outside: str = default("method.fe.outside"), geo: str | Path | None = None,
-                       transfer: str = default("method.fe.transfer"), mesh_motion: str = "remesh") -> Errors:
-    """The exact self-similar disk on its prescribed circle, remeshed every step.
+                       transfer: str = default("method.fe.transfer"),
+                       mesh_motion: str = default("method.fe.mesh_motion")) -> Errors:
+    """The exact self-similar disk on its prescribed circle, remeshed every step or with the mesh moved onto it.
 
     Starts from the exact b at ``t0`` and takes ``nsteps`` equal steps to
     ``t1``; the errors are those at ``t1``. The circle shrinks for
@@ -128,8 +132,8 @@ def moving_disk_errors(h: float, nsteps: int, degree: int = 1, order: int = 1, s
     mesh) and grows before (e.g. ``t0, t1 = 0.05, 0.15``: the transfer's
     ``outside`` rule sets b at the dofs the boundary has passed). ``geo`` is
     the disk's ``.geo`` file (default :func:`disk_geo`), meshed at radius
-    ``R(t)`` every step; ``transfer`` is the rule b is moved by (``method.fe.transfer``).
-    ``mesh_motion = "ale"`` instead moves the first mesh's nodes onto each circle
+    ``R(t)`` every step with ``mesh_motion = "remesh"``; ``transfer`` is the rule b is moved by
+    (``method.fe.transfer``). ``mesh_motion = "ale"`` instead moves the first mesh's nodes onto each circle
     (:class:`fem_cell.fe.ale.MovingMesh`: b is never transferred; a radial scaling is
     discrete harmonic, so the mesh scales rigidly) and solves with the node-velocity term.
     """
@@ -176,10 +180,6 @@ def _flux_free_circle(h: float, T: float, fe: dict, dt: float | None = None):
     """The FE stepper on the flux-free circle (R0 = 0.5) run to ``T``; returns ``(stepper, R_ode, xc_ode, s)``."""
     from scipy.integrate import solve_ivp
 
-    from ..model import protrusion_coefficients
-    from ..scene import scene_from_dict
-    from .stepper import FEStepper
-
     sc = scene_from_dict({
         "model": {"terms": ["protrusion", "curvature"]}, "shape": {"kind": "circle", "radius": 0.5},
         "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h}, "time": {"T": T, **({"dt": dt} if dt else {})},
@@ -199,7 +199,7 @@ def _flux_free_circle(h: float, T: float, fe: dict, dt: float | None = None):
     return st, sol.y[0, -1], sol.y[1, -1], time.perf_counter() - start
 
 
-def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = 0.5, fe: dict | None = None
+def flux_free_circle_errors(h: float, T: float = 0.2, cfl: float = default("method.fe.cfl"), fe: dict | None = None
                             ) -> tuple[float, float, int, float]:
     """The FE stepper on the flux-free circle (R0 = 0.5) against the ODE.
 
@@ -224,7 +224,8 @@ class DtRun(NamedTuple):
     seconds: float
 
 
-def flux_free_circle_dt(h: float, dts, coupling: str, T: float = 0.1, reinit_every: int = 5) -> list[DtRun]:
+def flux_free_circle_dt(h: float, dts, coupling: str, T: float = 0.1,
+                        reinit_every: int = default("method.fe.reinit_every")) -> list[DtRun]:
     """The flux-free circle at fixed ``h`` and fixed steps ``dts`` (cfl 1, so no step is shortened).
 
     psi is reinitialised every ``reinit_every * dts[0] / dt`` steps, i.e. at the same times on every
@@ -284,6 +285,8 @@ MOVING_CASES = (
 #: Orders in time: the flux-free circle's steps (h = 1/30, T = 0.1) and the moving disk's step counts
 #: over t = 0.3 -> 0.5 (P2 curved, h = 0.05).
 TIME_DTS = (0.004, 0.002, 0.001, 0.0005)
+#: The ladder reinitialises every this many of its coarsest steps (every 0.02 in time), as its tables were made.
+TIME_REINIT_EVERY = 5
 DISK_NSTEPS = (4, 8, 16, 32)
 
 
@@ -292,7 +295,7 @@ DISK_NSTEPS = (4, 8, 16, 32)
 TIME_HS = (1 / 15, 1 / 20, 1 / 30, 1 / 45)
 
 
-def time_h_table(hs=TIME_HS, coupling: str = "second") -> str:
+def time_h_table(hs=TIME_HS, coupling: str = default("method.fe.coupling")) -> str:
     """Markdown table of the flux-free circle's dt ladder (:data:`TIME_DTS`) at each h of ``hs``
     (``python -m fem_cell.fe.verify --time-h``): the spread of R over the ladder, R's and xc's errors against
     the ODE at the finest dt (the spatial error, the time error being below it) and the order of d xc."""
@@ -302,7 +305,7 @@ def time_h_table(hs=TIME_HS, coupling: str = "second") -> str:
              "|---|---|---|---|---|---|"]
     cols = []
     for h in hs:
-        runs = flux_free_circle_dt(h, TIME_DTS, coupling)
+        runs = flux_free_circle_dt(h, TIME_DTS, coupling, reinit_every=TIME_REINIT_EVERY)
         dR = max(abs(b.R - a.R) for a, b in zip(runs, runs[1:]))
         dx = [abs(b.xc - a.xc) for a, b in zip(runs, runs[1:])]
         cols.append((dR, abs(runs[-1].err_R), abs(runs[-1].err_xc)))
@@ -320,7 +323,7 @@ def time_tables() -> str:
              "| coupling | dt | steps | R | xc | err R (ODE) | err xc (ODE) | d R | d xc | s |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for c in ("first", "second"):
-        runs = flux_free_circle_dt(1 / 30, TIME_DTS, c)
+        runs = flux_free_circle_dt(1 / 30, TIME_DTS, c, reinit_every=TIME_REINIT_EVERY)
         for i, r in enumerate(runs):
             d = ("", "") if i == 0 else (f"{r.R - runs[i - 1].R:+.3e}", f"{r.xc - runs[i - 1].xc:+.3e}")
             lines.append(f"| {c} | {r.dt:g} | {r.steps} | {r.R:.8f} | {r.xc:.8f} | {r.err_R:+.3e} | {r.err_xc:+.3e} | "
@@ -330,7 +333,7 @@ def time_tables() -> str:
     cols = ("b_l2", "flux_max", "flux_rms", "flux_int")
     dts = [0.2 / n for n in DISK_NSTEPS]
     for scheme in ("bdf1", "bdf2"):
-        rows = [moving_disk_errors(0.05, n, 2, 2, scheme) for n in DISK_NSTEPS]
+        rows = [moving_disk_errors(0.05, n, 2, 2, scheme, mesh_motion="remesh") for n in DISK_NSTEPS]
         lines += ["", f"**Shrinking disk t = 0.3 -> 0.5, P2 curved, mesh 0.05 ({rows[0].cells} cells), {scheme}, "
                       "fixed mesh size, dt refined**", "",
                   "| dt | " + " | ".join(f"{c} | rate" for c in cols) + " | s |", "|---" * (2 + 2 * len(cols)) + "|"]
@@ -360,18 +363,15 @@ class BalanceRun(NamedTuple):
 
 
 def pipeline_balances(h: float, mesh_size: float, T: float, coupling: str | None = None, skip: int = 2,
-                      mesh_motion: str = "remesh") -> BalanceRun:
+                      mesh_motion: str = default("method.fe.mesh_motion")) -> BalanceRun:
     """The circle (R = 0.5, the paper's model with b) through the FE stepper to ``T``; its balances.
 
     ``coupling`` ``None``: the scene's default (``method.fe.coupling``), as are all other options but the mesh
-    size and the mesh motion (remeshed every step by default: the transfer excess is the transfer's). The
+    size and the mesh motion (the balance tables remesh every step: the transfer excess is the transfer's). The
     first ``skip`` diagnostics rows are left out (the first has no balances; after the first step b has not
     yet relaxed from b = b0), as the tests that use these tables do, and for the area balance the steps that
     reinitialised psi.
     """
-    from ..scene import scene_from_dict
-    from .stepper import FEStepper
-
     sc = scene_from_dict({
         "shape": {"kind": "circle", "radius": 0.5}, "grid": {"extent": [-1.0, 2.0, -1.0, 1.0], "h": h},
         "time": {"T": T}, "method": {"name": "fe", "fe": {"mesh_size": mesh_size, "mesh_motion": mesh_motion,
@@ -403,11 +403,9 @@ BALANCE_LADDERS = (("first", 2, 0.03, 1.5, (1 / 15, 1 / 20, 1 / 30, 1 / 45)),
 
 def balance_tables() -> str:
     """Markdown tables of :func:`pipeline_balances` over :data:`BALANCE_LADDERS` (``--balances``)."""
-    from ..scene import SCHEMA
-
     lines = []
     for coupling, skip, T, ratio, hs in BALANCE_LADDERS:
-        runs = [pipeline_balances(h, ratio * h, T, coupling, skip) for h in hs]
+        runs = [pipeline_balances(h, ratio * h, T, coupling, skip, mesh_motion="remesh") for h in hs]
         name = coupling or f"{SCHEMA['method.fe']['coupling'].default} (the default)"
         lines += ["", f"**Circle with b, coupling {name}, T = {T:g}, mesh_size = {ratio:g} h**", "",
                   "| h | mesh | steps | max abs area_balance | max transfer_excess / M | flux_integral | "
@@ -465,7 +463,7 @@ def main(argv: list[str] | None = None) -> None:
         print()
     for label, deg, order, scheme, hs, n0 in MOVING_CASES:
         hs = hs[:-1] if args.quick else hs
-        rows = [moving_disk_errors(h, n0 * 2**i, deg, order, scheme) for i, h in enumerate(hs)]
+        rows = [moving_disk_errors(h, n0 * 2**i, deg, order, scheme, mesh_motion="remesh") for i, h in enumerate(hs)]
         print(table(rows, f"Shrinking disk t = 0.3 -> 0.5, {label}"))
         print()
 

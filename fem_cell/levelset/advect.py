@@ -30,6 +30,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..schema import default
+
 __all__ = ["eno2_rhs", "advect_eno2", "normal_rhs", "advect_normal", "godunov_norm", "cfl_dt", "SCHEMES"]
 
 #: The one-sided differences of the normal-motion Hamiltonian (``scheme`` of :func:`godunov_norm`).
@@ -244,8 +246,8 @@ def advect_eno2(psi: NDArray[np.float64], U1, U2, h: float, dt: float) -> NDArra
     return psi + (0.5 * dt) * (l0 + l1)
 
 
-def godunov_norm(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2", *, moving: bool = False
-                 ) -> NDArray[np.float64]:
+def godunov_norm(psi: NDArray[np.float64], V, h: float, scheme: str = default("method.fe.transport"), *,
+                 moving: bool = False) -> NDArray[np.float64]:
     """Godunov ``|grad psi|`` upwinded for motion with speed sign ``sign(V)``.
 
     ``scheme`` (:data:`SCHEMES`): the one-sided differences, ENO2 (second order) or WENO5 (fifth
@@ -261,12 +263,14 @@ def godunov_norm(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2", *,
     return out
 
 
-def normal_rhs(psi: NDArray[np.float64], V, h: float, scheme: str = "eno2") -> NDArray[np.float64]:
+def normal_rhs(psi: NDArray[np.float64], V, h: float, scheme: str = default("method.fe.transport")
+               ) -> NDArray[np.float64]:
     """``-V |grad psi|`` with Godunov upwinding (the right-hand side of :func:`advect_normal`)."""
     return -_as_field(V, np.shape(psi), "V") * godunov_norm(psi, V, h, scheme, moving=True)
 
 
-def advect_normal(psi: NDArray[np.float64], V, h: float, dt: float, scheme: str = "eno2") -> NDArray[np.float64]:
+def advect_normal(psi: NDArray[np.float64], V, h: float, dt: float, scheme: str = default("method.fe.transport")
+                  ) -> NDArray[np.float64]:
     """One Heun step of ``psi_t + V |grad psi| = 0`` (motion with normal speed ``V``, outward positive).
 
     ``V`` (nodes, or a scalar) is frozen over the step; ``scheme`` as in :func:`godunov_norm`. Stable

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 from numba import njit
 
+from ..schema import default
 from .advect import SCHEMES, _godunov, _godunov_weno5, advect_normal
 from .curvature_si import (KAPPA_ORDERS, HelmholtzSolver, SemiImplicitCurvature, _kappa_grad_norm,
                            _kappa_grad_norm_padded4)
@@ -223,7 +224,7 @@ class NarrowBand:
         later steps (the grid's origin moves with ``grid.follow``, the solvers do not depend on it).
     """
 
-    def __init__(self, grid: Grid, width: float = 20.0, margin: int = 10, *,
+    def __init__(self, grid: Grid, width: float, margin: int = 10, *,
                  solvers: dict | None = None):
         if not width > 0:
             raise ValueError(f"width must be positive (cells), got {width!r}")
@@ -265,7 +266,9 @@ class NarrowBand:
         return closest_on_nodes(mask, g.x0, g.y0, g.h, points, values, np.zeros(sub.shape), interpolation)
 
     def move(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], dt: float, C2: float = 0.0,
-             transport: str = "eno2", curvature_order: int = 2) -> NDArray[np.float64]:
+             transport: str = default("method.fe.transport"),
+             curvature_order: int = default("method.fe.curvature_order")
+             ) -> NDArray[np.float64]:
         """psi after one step of ``psi_t + V |grad psi| = 0`` (``V`` on the block, from :meth:`extend`), then
         the curvature motion ``psi_t = C2 kappa |grad psi|`` (semi-implicit) when ``C2 > 0`` (Lie splitting).
 
@@ -286,7 +289,9 @@ class NarrowBand:
         return out
 
     def rate(self, psi: NDArray[np.float64], blk: Block, V: NDArray[np.float64], C2: float = 0.0,
-             transport: str = "eno2", curvature_order: int = 2) -> NDArray[np.float64]:
+             transport: str = default("method.fe.transport"),
+             curvature_order: int = default("method.fe.curvature_order")
+             ) -> NDArray[np.float64]:
         """The explicit rate ``C2 kappa |grad psi| - V |grad psi|`` on the block (``V`` on the block).
 
         Outside the block the whole grid's rate is 0: psi is flat there (``kappa |grad psi| = 0``) and
@@ -313,11 +318,13 @@ class NarrowBand:
         :func:`si_margin` cells (the solve is global; beyond that its tails are below round-off)."""
         return blk.widened(si_margin(dt * C2 / self.grid.h**2), self.grid.shape)
 
-    def advance(self, psi: NDArray[np.float64], points, values, dt: float, C2: float = 0.0
+    def advance(self, psi: NDArray[np.float64], points, values, dt: float, C2: float = 0.0,
+                transport: str = default("method.fe.transport"),
+                curvature_order: int = default("method.fe.curvature_order")
                 ) -> tuple[NDArray[np.float64], Block]:
         """:meth:`block`, :meth:`extend` of the boundary values, :meth:`move`: one step; returns psi and the block."""
         blk = self.block(psi)
-        return self.move(psi, blk, self.extend(psi, blk, points, values), dt, C2), blk
+        return self.move(psi, blk, self.extend(psi, blk, points, values), dt, C2, transport, curvature_order), blk
 
     def reinit(self, psi: NDArray[np.float64], **kwargs) -> NDArray[np.float64]:
         """:func:`~fem_cell.levelset.reinit.reinitialize` with ``band = width`` on the block, then the clamp.

@@ -50,7 +50,8 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.fft import dst, idst
 
-from .advect import godunov_norm
+from ..schema import default
+from .advect import SCHEMES, godunov_norm
 from .geometry import _pad_linear_compiled
 from .grid import Grid
 
@@ -148,7 +149,8 @@ def _kappa_grad_norm(psi, h, out):  # pragma: no cover - compiled
 KAPPA_ORDERS = (2, 4)
 
 
-def kappa_grad_norm(psi: NDArray[np.float64], h: float, order: int = 2) -> NDArray[np.float64]:
+def kappa_grad_norm(psi: NDArray[np.float64], h: float, order: int = default("method.fe.curvature_order")
+                    ) -> NDArray[np.float64]:
     """``kappa |grad psi|`` by central differences (0 where ``grad psi = 0``), linear ghosts at the edge.
 
     ``order`` 2: three-point differences (one ring of linearly extrapolated ghosts); 4: five-point
@@ -311,16 +313,22 @@ class SemiImplicitCurvature:
     solver : HelmholtzSolver, optional
         The solver of ``(I - dt C2 L) u = f`` on this grid, when the caller keeps one from step to step
         (:meth:`fem_cell.levelset.band.NarrowBand.solver`); built here otherwise.
-    order : {2, 4}
+    order : {4, 2}
         The central differences of the explicit ``kappa |grad psi|`` (:func:`kappa_grad_norm`); the
         preconditioner keeps the five-point ``L``.
+    transport : {"weno5", "eno2"}
+        The one-sided differences of the Godunov term of ``V_rest`` (:data:`~fem_cell.levelset.advect.SCHEMES`).
     """
 
     def __init__(self, grid: Grid, dt: float, C2: float, stages: int = 2, scheme: str = "heun",
-                 solver: HelmholtzSolver | None = None, order: int = 2):
+                 solver: HelmholtzSolver | None = None, order: int = default("method.fe.curvature_order"),
+                 transport: str = default("method.fe.transport")):
         if order not in KAPPA_ORDERS:
             raise ValueError(f"order must be one of {KAPPA_ORDERS}, got {order!r}")
         self.order = int(order)
+        if transport not in SCHEMES:
+            raise ValueError(f"transport must be one of {SCHEMES}, got {transport!r}")
+        self.transport = transport
         if not dt > 0.0:
             raise ValueError(f"dt must be positive, got {dt!r}")
         if not C2 >= 0.0:
@@ -338,11 +346,14 @@ class SemiImplicitCurvature:
             raise ValueError(f"solver is for a {solver.shape} grid, not {tuple(grid.shape)}")
         self._solver = solver if solver is not None else HelmholtzSolver(grid.shape, grid.h, self.dt * self.C2)
 
-    def explicit_rhs(self, psi: NDArray[np.float64], V_rest=None, transport: str = "eno2") -> NDArray[np.float64]:
+    def explicit_rhs(self, psi: NDArray[np.float64], V_rest=None, transport: str | None = None
+                     ) -> NDArray[np.float64]:
         """``C2 kappa |grad psi| - V_rest |grad psi|`` (central differences / Godunov), the explicit part.
 
-        ``transport``: the one-sided differences of the Godunov term (:data:`~fem_cell.levelset.advect.SCHEMES`).
+        ``transport``: the one-sided differences of the Godunov term (:data:`~fem_cell.levelset.advect.SCHEMES`);
+        default the stepper's.
         """
+        transport = self.transport if transport is None else transport
         g = self.grid
         rhs = self.C2 * kappa_grad_norm(psi, g.h, self.order)
         if V_rest is not None:

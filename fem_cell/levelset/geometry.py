@@ -42,9 +42,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from .contour import zero_contours
 from .grid import Grid, spacing
 
 __all__ = [
+    "DELTA_WIDTH",
     "gradient",
     "normals",
     "normal_angle",
@@ -170,6 +172,12 @@ def curvature(
     return kappa
 
 
+#: Half-width ``eps``, in grid cells, of the smoothed Heaviside and delta of the paper's perimeter and of the
+#: integrals over the boundary: Osher & Fedkiw's 1.5 (a width of three cells, wide enough for the O(h) noise of
+#: a sharp cut to average out).
+DELTA_WIDTH = 1.5
+
+
 def smoothed_heaviside(psi: NDArray[np.float64], eps: float) -> NDArray[np.float64]:
     """Osher-Fedkiw (1.22): 0 for ``psi < -eps``, 1 for ``psi > eps``, ``1/2 + psi/(2 eps) + sin(pi psi/eps)/(2 pi)`` between."""
     x = np.clip(np.asarray(psi, dtype=float) / eps, -1.0, 1.0)
@@ -273,7 +281,7 @@ def centroid_psi_weighted(psi: NDArray[np.float64], grid: Grid) -> tuple[float, 
     return (float(grid.x @ w.sum(axis=1) / tot), float(grid.y @ w.sum(axis=0) / tot))
 
 
-def perimeter_div_n(psi: NDArray[np.float64], grid: Grid | float, *, eps: float = 1.5) -> float:
+def perimeter_div_n(psi: NDArray[np.float64], grid: Grid | float, *, eps: float = DELTA_WIDTH) -> float:
     """The paper's perimeter ``int_Omega div n dA``, as ``h^2 sum kappa (1 - H_eps(psi))``.
 
     ``H_eps`` is :func:`smoothed_heaviside` with half-width ``eps`` grid
@@ -293,7 +301,7 @@ def perimeter_div_n(psi: NDArray[np.float64], grid: Grid | float, *, eps: float 
     return float(h * h * np.sum(kappa * w))
 
 
-def perimeter_delta(psi: NDArray[np.float64], grid: Grid | float, *, eps: float = 1.5) -> float:
+def perimeter_delta(psi: NDArray[np.float64], grid: Grid | float, *, eps: float = DELTA_WIDTH) -> float:
     """Perimeter ``int delta_eps(psi) |grad psi| dA`` (``eps`` in grid cells); measured order 1.7."""
     h = spacing(grid)
     px, py = _derivatives(psi, h)
@@ -302,8 +310,6 @@ def perimeter_delta(psi: NDArray[np.float64], grid: Grid | float, *, eps: float 
 
 def perimeter_contour(psi: NDArray[np.float64], grid: Grid) -> float:
     """Total length of the zero contour(s) (marching squares); second order."""
-    from .contour import zero_contours
-
     total = 0.0
     for p in zero_contours(psi, grid):
         total += float(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1).sum())

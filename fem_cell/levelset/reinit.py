@@ -46,7 +46,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..schema import default
 from .advect import _M, _eno2_differences, _godunov, _hamiltonian
+from .contour import zero_contours
+from .distance import polygon_signed_distance
+from .geometry import area_subcell, perimeter_delta
 from .grid import Grid, spacing
 
 __all__ = ["reinitialize", "interface_displacement", "restore_area"]
@@ -119,7 +123,7 @@ def _iterate(psi0, h, band, iterations, cfl, subcell):  # pragma: no cover - com
 def reinitialize(
     psi: NDArray[np.float64],
     h: float | Grid,
-    band: float = 10.0,
+    band: float = default("method.fd.reinit_band"),
     iterations: int | None = None,
     subcell: bool | str = True,
     *,
@@ -189,8 +193,6 @@ def reinitialize(
 def restore_area(psi_in: NDArray[np.float64], psi: NDArray[np.float64], h: float
                  ) -> tuple[NDArray[np.float64], float]:
     """``psi + c`` with the sub-cell area of ``psi_in`` (two Newton steps on c, dA/dc = -perimeter), and c."""
-    from .geometry import area_subcell, perimeter_delta
-
     target = area_subcell(psi_in, h)
     total = 0.0
     if target <= 0.0 or not np.any(psi_in > 0.0):
@@ -214,9 +216,6 @@ def interface_displacement(psi_before: NDArray[np.float64], psi_after: NDArray[n
     marching squares, so their common interpolation error cancels). Use it to
     monitor a reinitialisation.
     """
-    from .contour import zero_contours
-    from .distance import polygon_signed_distance
-
     old = zero_contours(psi_before, grid)
     new = zero_contours(psi_after, grid)
     if not old or not new:

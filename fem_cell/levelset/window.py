@@ -17,6 +17,8 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .contour import zero_contours
+from .distance import polygon_signed_distance
 from .grid import Grid
 
 __all__ = ["recenter", "shift_array"]
@@ -134,9 +136,6 @@ def recenter(
 
 def _shift_distance(psi, grid: Grid, new_grid: Grid, di: int, dj: int) -> NDArray[np.float64]:
     """Shift psi; the entering nodes get the signed distance to its zero contour."""
-    from .contour import zero_contours
-    from .distance import polygon_signed_distance
-
     out = shift_array(psi, di, dj, "linear")
     i = np.arange(grid.nx) + di
     j = np.arange(grid.ny) + dj
