@@ -38,12 +38,12 @@ def disk_geo(meshes_dir):
 
 @pytest.fixture(scope="module")
 def steady_p1(disk_geo):
-    return [steady_disk_errors(h, 1, 1, geo=disk_geo, mesh_motion="remesh") for h in STEADY_HS]
+    return [steady_disk_errors(h, 1, 1, geo=disk_geo) for h in STEADY_HS]
 
 
 @pytest.fixture(scope="module")
 def steady_p2_curved(disk_geo):
-    return [steady_disk_errors(h, 2, 2, geo=disk_geo, mesh_motion="remesh") for h in STEADY_HS]
+    return [steady_disk_errors(h, 2, 2, geo=disk_geo) for h in STEADY_HS]
 
 
 def test_steady_disk_p1_b_second_order(steady_p1):

@@ -37,16 +37,16 @@ from numpy.typing import NDArray
 
 from ..errors import SolverFailure
 from .actin import NewtonInfo
-from .boundary import BoundarySample, BoundarySpeed, project_onto, sample_boundary
+from .boundary import BoundarySample, BoundarySpeed, BoundaryValues, project_onto, sample_boundary
 from .flux import BoundaryFlux
 from .motion import Predicted
 from .stages import CellBoundary, Stages, StepRates, cell_boundary, extend, flux_at, solve_b, speed_at
 from .state import FEState, FluxAtStart
-from .boundary import BoundaryValues
 from .timestep import MAX_HALVINGS, StepControl
 from .transfer import TransferInfo
 
-__all__ = ["Step", "BStage", "lie_step", "heun_step", "heun_trial", "COUPLING_STEPS", "check_finite"]
+__all__ = ["Step", "BStage", "HeunTrial", "lie_step", "heun_step", "heun_trial", "b_stage", "COUPLING_STEPS",
+           "check_finite"]
 
 
 class BStage(NamedTuple):
