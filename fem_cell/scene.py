@@ -1,7 +1,7 @@
 """Scene files: one TOML file describes one run.
 
-A scene has the sections ``[model]``, ``[shape]``, ``[grid]``, ``[time]``,
-``[method]`` (with ``[method.fe]`` and ``[method.fd]``) and ``[output]``;
+A scene has top-level keys (``accuracy``) and the sections ``[model]``, ``[shape]``,
+``[grid]``, ``[time]``, ``[method]`` (with ``[method.fe]`` and ``[method.fd]``) and ``[output]``;
 every key has a default, the paper's section 3 settings, so an empty file
 is the paper's circle. :data:`~fem_cell.schema.SCHEMA` (:mod:`fem_cell.schema`,
 re-exported here) is the single list of keys, types, bounds and defaults;
@@ -28,7 +28,7 @@ import numpy as np
 from .errors import GeoFileError, SceneError
 from .gmsh_geo import geo_boundary
 from .model import ModelParams, traveling_domain_problem
-from .schema import FLUX_FORMS, PAPER_B0, PAPER_H, PAPER_T, SCHEMA, TERMS, Key, default, derived_Vd
+from .schema import FLUX_FORMS, PAPER_B0, PAPER_H, PAPER_T, SCHEMA, TERMS, TOP, Key, default, derived_Vd
 from .shapes import PolygonFileError, polygon_area, polygon_centroid, read_polygon_file, shape_polygon
 
 __all__ = ["SCHEMA", "TERMS", "FLUX_FORMS", "Key", "PAPER_H", "PAPER_B0", "PAPER_T", "Scene", "default",
@@ -112,11 +112,11 @@ def _unknown(source: str, section: str, name: str) -> SceneError:
     if section:
         candidates = list(SCHEMA[section]) + [s.split(".", 1)[1] for s in SCHEMA if s.startswith(section + ".")]
     else:
-        candidates = [s for s in SCHEMA if "." not in s]
+        candidates = list(SCHEMA[TOP]) + [s for s in SCHEMA if s and "." not in s]
     hint = difflib.get_close_matches(name, candidates, n=1)
     dotted = f"{section}.{name}" if section else name
     did = f"; did you mean '{hint[0]}'?" if hint else ""
-    what = "keys" if section else "sections"
+    what = "keys" if section else "top-level keys and sections"
     listing = ", ".join(candidates)
     return SceneError(f"{source}: unknown key '{dotted}'{did} (allowed {what}"
                       f"{' in [' + section + ']' if section else ''}: {listing})")
@@ -126,7 +126,10 @@ def _resolve(raw: dict, source: str) -> dict[str, dict[str, Any]]:
     """Fill defaults, check every key, return ``{section: {key: value}}``."""
     out: dict[str, dict[str, Any]] = {sec: {} for sec in SCHEMA}
     for top, table in raw.items():
-        if top not in SCHEMA:
+        if top in SCHEMA[TOP]:  # a top-level key, e.g. accuracy = 1e-4
+            out[TOP][top] = _coerce(source, top, SCHEMA[TOP][top], table)
+            continue
+        if top not in SCHEMA or top == TOP:
             raise _unknown(source, "", top)
         if not isinstance(table, dict):
             raise SceneError(f"{source}: '{top}' must be a table [{top}], got {_typename(table)}")
@@ -217,7 +220,7 @@ def _nest(flat: dict[str, dict[str, Any]]) -> dict:
     out: dict = {}
     for sec, table in flat.items():
         node = out
-        for part in sec.split("."):
+        for part in (sec.split(".") if sec != TOP else ()):
             node = node.setdefault(part, {})
         node.update({k: v for k, v in table.items() if v is not None})
     return out
@@ -415,7 +418,7 @@ def parse_override(item: str) -> tuple[str, Any]:
         raise SceneError(f"--set {item!r}: expected section.key=value, e.g. --set grid.h=0.05")
     key, _, text = item.partition("=")
     key = key.strip()
-    if not key or "." not in key or any(not p for p in key.split(".")):
+    if not key or ("." not in key and key not in SCHEMA[TOP]) or any(not p for p in key.split(".")):
         raise SceneError(f"--set {item!r}: expected section.key=value, e.g. --set grid.h=0.05")
     try:
         value = tomllib.loads(f"v = {text.strip()}")["v"]
@@ -443,7 +446,8 @@ def to_toml(scene: Scene, comments: bool = True) -> str:
     lines = [f"# resolved scene from {scene.source}"]
     for sec, keys in SCHEMA.items():
         lines.append("")
-        lines.append(f"[{sec}]")
+        if sec != TOP:  # the top-level keys come first, before any table
+            lines.append(f"[{sec}]")
         for name, key in keys.items():
             v = scene.values[sec][name]
             if v is None:

@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 from .methods import METHODS
 
-__all__ = ["Key", "SCHEMA", "SHAPE_KINDS", "TERMS", "FLUX_FORMS", "default", "derived_Vd", "PAPER_H", "PAPER_B0", "PAPER_T"]
+__all__ = ["Key", "SCHEMA", "TOP", "SHAPE_KINDS", "TERMS", "FLUX_FORMS", "default", "derived_Vd", "PAPER_H", "PAPER_B0", "PAPER_T"]
 
 #: The paper's grid spacing (section 3: 180 x 90 cells over 6 x 3).
 PAPER_H = 1.0 / 30.0
@@ -64,7 +64,16 @@ def derived_Vd(beta: float) -> float:
 
 
 #: Every key of a scene, by section. Nested sections are written "method.fe".
+#: The section name of the scene's top-level keys (written before any ``[section]`` of the file).
+TOP = ""
+
 SCHEMA: dict[str, dict[str, Key]] = {
+    TOP: {
+        "accuracy": Key("float", 1e-3, "the relative accuracy asked of area, perimeter and speed: sets the time "
+                        "step's tolerance and the resolution (cells and triangles per cell diameter) together; "
+                        "explicit time.rtol, grid.h or method.fe.mesh_size override it (1e-4: the fine setting)",
+                        check=lambda a: 0 < a < 0.1, allowed="a number in (0, 0.1)"),
+    },
     "model": {
         "b0": Key("float", PAPER_B0, "actin density on the boundary and at t = 0", **POSITIVE),
         "beta": Key("float", 5.0, "protrusion strength (front speed 2 beta/s0^2)", **POSITIVE),

@@ -129,3 +129,27 @@ def test_schema_defaults_are_valid():
         for name, key in keys.items():
             if key.default is not None and key.check is not None:
                 assert key.check(key.default), f"{sec}.{name}"
+
+
+def test_top_level_accuracy_key(write_scene):
+    # a top-level key: in the file before any table, by --set without a section, and in the printed scene
+    assert load_scene()["accuracy"] == 1e-3
+    s = load_scene(write_scene("accuracy = 1e-4\n[model]\nbeta = 2.0\n"))
+    assert s["accuracy"] == 1e-4 and s["model.beta"] == 2.0
+    assert load_scene(None, ["accuracy=2e-3"])["accuracy"] == 2e-3
+    assert s.with_changes(accuracy=5e-4)["accuracy"] == 5e-4
+    text = to_toml(s)
+    assert text.index("accuracy = 0.0001") < text.index("[model]")
+    assert load_scene(write_scene(text, "round.toml"))["accuracy"] == 1e-4
+    assert s.to_dict()["accuracy"] == 1e-4
+
+
+@pytest.mark.parametrize("bad", ["0", "0.1", "-1e-3", '"fine"'])
+def test_accuracy_out_of_range_is_one_line(write_scene, bad):
+    with pytest.raises(SceneError, match=r"accuracy = .*(a number in \(0, 0.1\)|a number)"):
+        load_scene(write_scene(f"accuracy = {bad}\n"))
+
+
+def test_unknown_top_level_key_names_the_top_level_keys(write_scene):
+    with pytest.raises(SceneError, match="unknown key 'acuracy'; did you mean 'accuracy'"):
+        load_scene(write_scene("acuracy = 1e-3\n"))
