@@ -146,7 +146,7 @@ def cmd_traveling(args: argparse.Namespace) -> int:
     res = run_traveling(scene, mode=args.mode, out_dir=out)
     print(f"traveling domain ({args.mode}): s0 = {res.s0:.6g}, k = {res.k:.6g}, area = {res.area:.6g} -> {out}/")
     if args.stability:
-        from .traveling.stability import run_stability
+        from .traveling.run import run_stability
 
         sp = run_stability(res, args.stability_edges, out)
         print(sp.table())
@@ -156,7 +156,7 @@ def cmd_traveling(args: argparse.Namespace) -> int:
 
 
 def _traveling_branch(args: argparse.Namespace, scene) -> int:
-    from .traveling.continuation import run_continuation
+    from .traveling.run import run_continuation
 
     if args.mode == "paper":
         raise SceneError("--continue follows the fixed point of T; it cannot be combined with --mode paper")

@@ -10,9 +10,12 @@ import fem_cell  # noqa: F401
 from fem_cell.cli import main
 from fem_cell.errors import SceneError, SolverFailure
 from fem_cell.model import ModelParams
-from fem_cell.traveling import continuation as cont
-from fem_cell.traveling.continuation import (BranchPoint, CosineMap, newton_fixed_point, params_at, parse_range)
-from fem_cell.traveling.fixedpoint import TravelingSettings, iterate
+from fem_cell.traveling.branch import BranchPoint, end_reason, params_at, parse_range
+from fem_cell.traveling.fits import CosineSeries
+from fem_cell.traveling.fixedpoint import iterate
+from fem_cell.traveling.fixedpoint_map import FixedPointMap
+from fem_cell.traveling.newton import newton_fixed_point, start_point
+from fem_cell.traveling.settings import TravelingSettings
 
 from conftest import table_bound
 
@@ -28,7 +31,7 @@ def picard_and_newton():
     """A fresh Picard solve to 1e-11 and Newton started from two Picard iterations, same discretisation."""
     pic = iterate(PARAMS, TravelingSettings(mode="fixed-point", tol=1e-11, **COARSE))
     start = iterate(PARAMS, TravelingSettings(mode="fixed-point", iterations=2, **COARSE))
-    tmap = CosineMap(PARAMS, TravelingSettings(mode="fixed-point", **COARSE))
+    tmap = FixedPointMap(PARAMS, TravelingSettings(mode="fixed-point", **COARSE))
     new = newton_fixed_point(tmap, start.g_next.a, tol=1e-11)
     return pic, new
 
@@ -42,7 +45,7 @@ def test_newton_solution_is_the_picard_fixed_point(picard_and_newton):
         a, b = getattr(pic.shape, key), getattr(new.shape, key)
         assert abs(a - b) <= 1e-9 * abs(a), (key, a, b)
     phi = np.linspace(0, math.pi, 91)
-    assert np.max(np.abs(pic.g(phi) - cont.CosineSeries(new.a)(phi))) <= 1e-9 * pic.g(phi).max()
+    assert np.max(np.abs(pic.g(phi) - CosineSeries(new.a)(phi))) <= 1e-9 * pic.g(phi).max()
 
 
 def test_newton_converges_quadratically(picard_and_newton):
@@ -104,9 +107,9 @@ def test_end_reasons():
     u = t + 0.5 * t[1]  # no vertex at the crossing
     eight = np.column_stack([np.sin(u), np.sin(u) * np.cos(u)])  # a figure eight: crosses itself at the origin
     pt = lambda poly, area: BranchPoint(1.0, 1.0, 1.0, area, 2.0, 1, 0.0, 0.0, np.zeros(2), poly, 0.1, 1, 0.0)  # noqa
-    assert cont._end_reason(pt(circle, 1.0), 1.0, 1e-3) is None
-    assert "shrinks" in cont._end_reason(pt(circle, 1e-4), 1.0, 1e-3)
-    assert "touches itself" in cont._end_reason(pt(eight, 1.0), 1.0, 1e-3)
+    assert end_reason(pt(circle, 1.0), 1.0, 1e-3) is None
+    assert "shrinks" in end_reason(pt(circle, 1e-4), 1.0, 1e-3)
+    assert "touches itself" in end_reason(pt(eight, 1.0), 1.0, 1e-3)
 
 
 @pytest.fixture(scope="module")
@@ -114,7 +117,7 @@ def branch_run(tmp_path_factory):
     """The CLI on beta = 4.8 .. 5.4 (4 points, 4 cosine modes: 5 evaluations of T per Newton update), with T
     made to fail beyond beta = 5.2: the branch must end there."""
     out = tmp_path_factory.mktemp("branch")
-    real = CosineMap.__call__
+    real = FixedPointMap.__call__
 
     def failing(self, a, shape=None):
         if self.params.beta > 5.2 + 1e-9:
@@ -122,7 +125,7 @@ def branch_run(tmp_path_factory):
         return real(self, a, shape)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(CosineMap, "__call__", failing)
+    mp.setattr(FixedPointMap, "__call__", failing)
     try:
         rc = main(["traveling", "--continue", "beta=4.8:5.4", "--points", "4", *COARSE_SET, "--set", "traveling.modes=4",
                    "--stability", "--stability-edges", "31", "--out", str(out)])
@@ -179,8 +182,8 @@ def test_newton_equals_picard_at_the_default_mesh():
     of its mesh limit): within P1's measured mesh error at this h, the fitted model of :data:`P1_ERRORS`."""
     st = TravelingSettings(mode="fixed-point", tol=1e-11)
     pic = iterate(PARAMS, st)
-    tmap = CosineMap(PARAMS, st)
-    new = cont.start_point(tmap, tol=1e-11)
+    tmap = FixedPointMap(PARAMS, st)
+    new = start_point(tmap, tol=1e-11)
     assert new.converged, new.residuals
     for key in ("s0", "k", "area"):
         assert getattr(new.shape, key) == pytest.approx(getattr(pic.shape, key), rel=1e-9), key

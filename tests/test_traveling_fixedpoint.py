@@ -55,10 +55,11 @@ def test_fixed_point_reaches_tolerance_from_two_starts(two_starts):
 def spectrum(two_starts):
     """The eigenvalues of DT_h at the fixed point: one difference Jacobian of F = T_h - I (the continuation's
     Newton, an independent route to the linearised map: 10 evaluations of T_h on the same mesh size)."""
-    from fem_cell.traveling.continuation import CosineMap, newton_fixed_point
+    from fem_cell.traveling.fixedpoint_map import FixedPointMap
+    from fem_cell.traveling.newton import newton_fixed_point
 
     _, a, _ = two_starts
-    new = newton_fixed_point(CosineMap(PARAMS, TravelingSettings(mode="fixed-point", **COARSE)), a.g_next.a,
+    new = newton_fixed_point(FixedPointMap(PARAMS, TravelingSettings(mode="fixed-point", **COARSE)), a.g_next.a,
                              tol=0.0, max_it=1)
     return np.linalg.eigvals(new.jacobian + np.eye(len(new.a)))
 
@@ -192,9 +193,9 @@ def test_mesh_convergence_p1(mode, expected):
     (paper mode); the tables for h = 0.04 ... 0.005 are in docs/traveling.md. The finest difference of k is
     bounded by the fitted model of that table's d k column (:data:`DK_TABLE`) at h = 0.02.
     """
-    from fem_cell.traveling.convergence import study
+    from fem_cell.traveling.convergence import STUDY_TOL, study
 
-    rows = study(mode, [0.08, 0.04, 0.02, 0.01], degree=1, n=1000)
+    rows = study(mode, [0.08, 0.04, 0.02, 0.01], degree=1, n=1000, tol=STUDY_TOL)
     for key in ("s0", "k", "area"):
         r, d = _diff_rate(rows, key)
         assert r >= expected - 0.2, f"{mode} {key}: observed order {r:.2f}, differences {d}"

@@ -9,9 +9,13 @@ import scipy.linalg
 import fem_cell  # noqa: F401
 from fem_cell.cli import main
 from fem_cell.model import ModelParams
-from fem_cell.traveling.fixedpoint import TravelingSettings, iterate
+from fem_cell.traveling.classify import classify
+from fem_cell.traveling.fixedpoint import iterate
+from fem_cell.traveling.modes import MODES_N
+from fem_cell.traveling.moving_frame import MovingFrameProblem
+from fem_cell.traveling.settings import TravelingSettings
 from fem_cell.traveling.shooting import solve_shape
-from fem_cell.traveling.stability import MODES_N, MovingFrameProblem, classify, spectrum
+from fem_cell.traveling.stability import spectrum
 
 from conftest import table_bound
 
@@ -235,11 +239,12 @@ def test_fe_decay_rate_of_mode_2_matches_the_eigenvalue():
     """The time-dependent FE solver (following grid h = 1/30, mesh 0.05, dt = 5e-4) from the traveling domain
     plus 5 % of mode 2 (even): the decay rate of the perturbation (minus a control run) against lambda_2
     (measured -18.32 vs -18.635, 1.7 %; the issue asks for 10 %)."""
-    from fem_cell.traveling.continuation import CosineMap, start_point
+    from fem_cell.traveling.fixedpoint_map import FixedPointMap
+    from fem_cell.traveling.newton import start_point
     from fem_cell.traveling.stability_check import verify_mode
 
     tr = iterate(PARAMS, TravelingSettings(mode="fixed-point", mesh_size=0.02, n=1000, tol=1e-10))
-    base = start_point(CosineMap(PARAMS, TravelingSettings(mode="fixed-point", mesh_size=0.04, n=1000)), 1e-11)
+    base = start_point(FixedPointMap(PARAMS, TravelingSettings(mode="fixed-point", mesh_size=0.04, n=1000)), 1e-11)
     lam = spectrum(MovingFrameProblem(PARAMS, base.shape, 0.04)).leading[(2, "even")].eigenvalue.real
     r = verify_mode(tr.shape, PARAMS, 2, "even", 0.05, 3.5 / abs(lam) + 0.01, 5e-4, 1.0 / 30.0, 0.05)
     assert r["rate"] == pytest.approx(lam, rel=0.1), (r["rate"], lam, r["window"])
@@ -250,12 +255,13 @@ def test_eigenvalues_converge_in_the_mesh_size():
     """h = 0.08, 0.04, 0.02, 0.01 (base: the fixed point of T_h on the same mesh). The boundary law uses the
     pointwise P1 flux, first order, so the expected order is 1 (measured: least-squares slope of the successive
     differences 1.34 for lambda_0 and 1.05 for lambda_2; about 2 on the three coarser levels; docs/branch.md)."""
-    from fem_cell.traveling.continuation import CosineMap, start_point
+    from fem_cell.traveling.fixedpoint_map import FixedPointMap
+    from fem_cell.traveling.newton import start_point
 
     sizes = [0.08, 0.04, 0.02, 0.01]
     lam = {(0, "even"): [], (2, "even"): []}
     for h in sizes:
-        base = start_point(CosineMap(PARAMS, TravelingSettings(mode="fixed-point", mesh_size=h, n=2000)), 1e-11)
+        base = start_point(FixedPointMap(PARAMS, TravelingSettings(mode="fixed-point", mesh_size=h, n=2000)), 1e-11)
         sp = spectrum(MovingFrameProblem(PARAMS, base.shape, h), count=30)
         for key in lam:
             lam[key].append(sp.leading[key].eigenvalue.real)

@@ -24,14 +24,22 @@ import time
 import numpy as np
 
 from ..model import ModelParams
-from .fixedpoint import TravelingSettings, iterate
+from ..schema import default
+from .fixedpoint import iterate
+from .settings import MESHERS, TravelingSettings
 
-__all__ = ["study", "table", "main", "observed_orders"]
+__all__ = ["study", "table", "main", "observed_orders", "STUDY_TOL"]
 
 
-def study(mode: str, sizes: list[float], degree: int = 1, n: int = 2000, mesher: str = "mapped",
-          params: ModelParams | None = None, tol: float = 1e-9) -> list[dict]:
-    """Run :func:`iterate` at each mesh size; one row per size."""
+#: The mesh-convergence tables' tolerance: a tenth of ``traveling.tol``, so that the iteration error stays
+#: below the finest mesh's successive differences.
+STUDY_TOL = 1e-9
+
+
+def study(mode: str, sizes: list[float], degree: int = default("method.fe.degree"), n: int = default("traveling.n"),
+          mesher: str = default("traveling.mesher"), params: ModelParams | None = None,
+          tol: float = default("traveling.tol")) -> list[dict]:
+    """Run :func:`iterate` at each mesh size; one row per size (the tables use ``tol =`` :data:`STUDY_TOL`)."""
     rows = []
     for h in sizes:
         t0 = time.perf_counter()
@@ -96,10 +104,10 @@ def settings_runs(adjusts: tuple[float, ...] = (1.0, 3.25, 7.75, 10.0)) -> str:
     return "\n".join(lines)
 
 
-def modes_runs(modes: tuple[int, ...] = (2, 4, 6, 8, 12, 16), h: float = 0.01) -> str:
-    """Fixed point (P2 curved) against the number of cosine modes of the fit."""
+def modes_runs(counts: tuple[int, ...] = (2, 4, 6, 8, 12, 16), h: float = 0.01) -> str:
+    """Fixed point (P2 curved) against the number of cosine modes of the fit (``counts``)."""
     lines = ["| modes | s0 | k | area | its | last coefficient |", "|" + "---|" * 6]
-    for m in modes:
+    for m in counts:
         r = iterate(ModelParams(), TravelingSettings(mode="fixed-point", mesh_size=h, degree=2, curved=True,
                                                      modes=m, tol=1e-10))
         lines.append(f"| {m} | {r.s0:.10f} | {r.k:.10f} | {r.area:.10f} | {len(r.history)} | "
@@ -108,11 +116,14 @@ def modes_runs(modes: tuple[int, ...] = (2, 4, 6, 8, 12, 16), h: float = 0.01) -
     return "\n".join(lines)
 
 
-#: The fit-noise table's mesh sizes (n = 400 as in the iteration tests).
+#: The fit-noise table's mesh sizes.
 FIT_NOISE_SIZES = (0.1, 0.07, 0.05, 0.035, 0.025)
+#: The fit-noise table's shape-step points: as in the iteration tests.
+FIT_NOISE_N = 400
 
 
-def fit_noise(sizes: tuple[float, ...] = FIT_NOISE_SIZES, n: int = 400, tol: float = 1e-8) -> str:
+def fit_noise(sizes: tuple[float, ...] = FIT_NOISE_SIZES, n: int = default("traveling.n"),
+              tol: float = default("traveling.tol")) -> str:
     """The fixed point (P1, mapped) against the mesh size: the rms over the boundary dofs of
     ``g_next / raw - 1``, the cosine fit against the raw consistent flux it was fitted to (the flux's
     pointwise P1 error, which the smooth fit does not follow), and its least-squares order."""
@@ -138,10 +149,10 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--fit-noise", action="store_true",
                    help="instead: the cosine fit against the raw flux over mesh sizes (the iteration test's bound)")
     p.add_argument("--mode", choices=["paper", "fixed-point", "both"], default="both")
-    p.add_argument("--degree", type=int, choices=[1, 2], default=1)
+    p.add_argument("--degree", type=int, choices=[1, 2], default=default("method.fe.degree"))
     p.add_argument("--sizes", type=float, nargs="+", default=[0.04, 0.02, 0.01, 0.005])
-    p.add_argument("--n", type=int, default=2000)
-    p.add_argument("--mesher", choices=["mapped", "gmsh"], default="mapped")
+    p.add_argument("--n", type=int, default=default("traveling.n"))
+    p.add_argument("--mesher", choices=MESHERS, default=default("traveling.mesher"))
     a = p.parse_args(argv)
     if a.settings_runs:
         settings_runs()
@@ -150,11 +161,11 @@ def main(argv: list[str] | None = None) -> None:
         modes_runs()
         return
     if a.fit_noise:
-        print(fit_noise())
+        print(fit_noise(n=FIT_NOISE_N))
         return
     modes = ["paper", "fixed-point"] if a.mode == "both" else [a.mode]
     for mode in modes:
-        rows = study(mode, a.sizes, a.degree, a.n, a.mesher)
+        rows = study(mode, a.sizes, a.degree, a.n, a.mesher, tol=STUDY_TOL)
         print(table(rows, f"{mode} mode, P{a.degree}{' curved' if a.degree == 2 else ''}, mesher {a.mesher}, "
                     f"n = {a.n}"), flush=True)
         print()

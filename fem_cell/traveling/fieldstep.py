@@ -38,22 +38,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import SolverFailure
 from ..fe import dolfinx_compat as compat
 from ..fe.actin import ActinSolver, NewtonInfo
-from ..errors import SolverFailure
 from ..fe.exact import circle
-from ..model import ModelParams
-from ..scene import SCHEMA
 from ..fe.meshing import CellMesh, ResampledBoundary, mesh_polygon, resample_polygon
 from ..fe.spline import PeriodicSpline
+from ..model import ModelParams
+from ..schema import default
+from .settings import MESHERS
 from .shooting import TravelingShape
 
-__all__ = ["MESHERS", "arclength_boundary", "DiskMap", "FieldSolver", "FieldResult", "fe_boundary_flux",
+__all__ = ["arclength_boundary", "DiskMap", "FieldSolver", "FieldResult", "fe_boundary_flux",
            "paper_gradient", "fold_angle"]
 
 log = logging.getLogger(__name__)
-
-MESHERS = SCHEMA["traveling"]["mesher"].choices
 
 
 def fold_angle(phi: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -163,8 +162,9 @@ class FieldSolver:
         Newton tolerance (relative increment).
     """
 
-    def __init__(self, params: ModelParams, mesh_size: float, degree: int = 1, curved: bool = False,
-                 mesher: str = SCHEMA["traveling"]["mesher"].default, rtol: float = 1e-11):
+    def __init__(self, params: ModelParams, mesh_size: float, degree: int = default("method.fe.degree"),
+                 curved: bool = default("method.fe.curved"), mesher: str = default("traveling.mesher"),
+                 rtol: float = 1e-11):
         if mesher not in MESHERS:
             raise ValueError(f"mesher must be one of {MESHERS}, got {mesher!r}")
         if not (mesh_size > 0 and math.isfinite(mesh_size)):

@@ -18,6 +18,9 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..schema import default
+from .settings import PAPER_FIT_DEGREE
+
 __all__ = ["CosineSeries", "cosine_fit", "polyfit_shift"]
 
 
@@ -54,7 +57,8 @@ def _check(phi: ArrayLike, values: ArrayLike, weights: ArrayLike | None) -> tupl
     return phi, values, w
 
 
-def cosine_fit(phi: ArrayLike, values: ArrayLike, weights: ArrayLike | None = None, modes: int = 16) -> CosineSeries:
+def cosine_fit(phi: ArrayLike, values: ArrayLike, weights: ArrayLike | None = None,
+               modes: int = default("traveling.modes")) -> CosineSeries:
     """Weighted least-squares cosine series with ``modes`` terms (``cos(0 phi) .. cos((modes-1) phi)``).
 
     Parameters
@@ -81,9 +85,10 @@ def cosine_fit(phi: ArrayLike, values: ArrayLike, weights: ArrayLike | None = No
     return CosineSeries(a)
 
 
-def polyfit_shift(phi: ArrayLike, values: ArrayLike, degree: int = 12, adjust: float = 5.5
+def polyfit_shift(phi: ArrayLike, values: ArrayLike, fit_degree: int = PAPER_FIT_DEGREE,
+                  adjust: float = default("traveling.adjust")
                   ) -> tuple[Callable[[NDArray[np.float64]], NDArray[np.float64]], float]:
-    """The paper's fit: degree-``degree`` polynomial minus ``(adjust - 1)/10 * min(values)`` (4.4).
+    """The paper's fit: degree-``fit_degree`` polynomial minus ``(adjust - 1)/10 * min(values)`` (4.4).
 
     Returns
     -------
@@ -92,10 +97,10 @@ def polyfit_shift(phi: ArrayLike, values: ArrayLike, degree: int = 12, adjust: f
     shift : float
         ``(adjust - 1)/10 * M``.
     """
-    if degree < 0:
-        raise ValueError(f"degree must be >= 0, got {degree}")
+    if fit_degree < 0:
+        raise ValueError(f"fit_degree must be >= 0, got {fit_degree}")
     phi, values, _ = _check(phi, values, None)
-    p = np.polynomial.Polynomial.fit(phi, values, degree, domain=[0.0, np.pi])
+    p = np.polynomial.Polynomial.fit(phi, values, fit_degree, domain=[0.0, np.pi])
     shift = (adjust - 1.0) / 10.0 * float(values.min())
 
     def g(x: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -35,16 +35,15 @@ from numpy.typing import NDArray
 
 from ..errors import SolverFailure
 from ..model import ModelParams
-from ..scene import default
-from .fieldstep import MESHERS, FieldResult, FieldSolver, fe_boundary_flux, paper_gradient
+from .fieldstep import FieldResult, FieldSolver, fe_boundary_flux, paper_gradient
 from .fits import CosineSeries, cosine_fit, polyfit_shift
+from .settings import TravelingSettings
 from .shooting import TravelingShape, solve_shape
 
-__all__ = ["MODES", "TravelingSettings", "TravelingResult", "iterate", "paper_initial_g"]
+__all__ = ["PHI_CHECK", "TravelingResult", "iterate", "paper_initial_g", "fixed_point_residual"]
 
 log = logging.getLogger(__name__)
 
-MODES = ("paper", "fixed-point")
 #: Angles on which changes of g are measured.
 PHI_CHECK = np.linspace(0.0, math.pi, 721)
 
@@ -52,88 +51,6 @@ PHI_CHECK = np.linspace(0.0, math.pi, 721)
 def paper_initial_g(phi: NDArray[np.float64]) -> NDArray[np.float64]:
     """The paper's first guess ``g(phi) = 1 + phi/pi``."""
     return 1.0 + np.asarray(phi, dtype=float) / math.pi
-
-
-@dataclass(frozen=True)
-class TravelingSettings:
-    """Settings of the traveling-domain iteration (defaults: the paper's section 4).
-
-    The defaults of the fields that are scene keys are those of :data:`fem_cell.scene.SCHEMA`
-    (``[traveling]``; ``degree`` and ``curved`` from ``[method.fe]``).
-
-    Attributes
-    ----------
-    mode : {"paper", "fixed-point"}
-    n : int
-        Half the number of boundary points of the shape step (paper: 2000).
-    m : int
-        Grid-equivalent resolution: mesh size ``= side_factor * diameter / m`` (paper: 210).
-    mesh_size : float or None
-        Explicit mesh size (overrides ``m``); also the ``h`` of the paper gradient.
-    side_factor : float
-        Side of the paper's square over the domain's diameter ("slightly larger").
-    degree : int
-        Lagrange degree of b.
-    curved : bool
-        Curved order-2 boundary cells (degree 2).
-    mesher : {"mapped", "gmsh"}
-        See :mod:`fem_cell.traveling.fieldstep`.
-    adjust : float
-        The shift parameter of (4.4), paper mode (paper: 5.5).
-    fit_degree : int
-        Polynomial degree of the paper fit (12).
-    modes : int
-        Cosine terms of the fixed-point fit.
-    iterations : int or None
-        Paper mode: iterations done (default 15); fixed-point mode: the
-        maximum (default 60).
-    tol : float
-        Fixed-point tolerance on the relative changes of g, s0 and k.
-    damping : float
-        ``omega`` in ``(0, 1]`` (fixed-point mode).
-    """
-
-    mode: str = "paper"
-    n: int = default("traveling.n")
-    m: int = default("traveling.m")
-    mesh_size: float | None = default("traveling.mesh_size")
-    side_factor: float = 1.1
-    degree: int = default("method.fe.degree")
-    curved: bool = default("method.fe.curved")
-    mesher: str = default("traveling.mesher")
-    adjust: float = default("traveling.adjust")
-    fit_degree: int = 12
-    modes: int = default("traveling.modes")
-    iterations: int | None = default("traveling.iterations")
-    tol: float = default("traveling.tol")
-    damping: float = default("traveling.damping")
-
-    def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
-        if self.mesher not in MESHERS:
-            raise ValueError(f"mesher must be one of {MESHERS}, got {self.mesher!r}")
-        for name, ok, allowed in (
-            ("n", self.n >= 8, "an integer >= 8"),
-            ("m", self.m >= 8, "an integer >= 8"),
-            ("mesh_size", self.mesh_size is None or self.mesh_size > 0, "a number > 0 or None"),
-            ("side_factor", self.side_factor >= 1.0, "a number >= 1"),
-            ("degree", self.degree in (1, 2), "1 or 2"),
-            ("curved", not self.curved or self.degree == 2, "true only with degree = 2"),
-            ("fit_degree", self.fit_degree >= 0, "an integer >= 0"),
-            ("modes", self.modes >= 1, "an integer >= 1"),
-            ("iterations", self.iterations is None or self.iterations >= 1, "an integer >= 1 or None"),
-            ("tol", self.tol > 0, "a number > 0"),
-            ("damping", 0 < self.damping <= 1, "a number in (0, 1]"),
-        ):
-            if not ok:
-                raise ValueError(f"{name} = {getattr(self, name)!r}: must be {allowed}")
-
-    @property
-    def max_iterations(self) -> int:
-        if self.iterations is not None:
-            return self.iterations
-        return 15 if self.mode == "paper" else 60
 
 
 @dataclass
@@ -213,9 +130,11 @@ class TravelingResult:
         }
 
 
-def _diameter(shape: TravelingShape) -> float:
-    ext = np.ptp(shape.polygon, axis=0)
-    return float(ext.max())
+def fixed_point_residual(g: Callable, g_next: Callable) -> float:
+    """``max|T(g) - g| / max(|T(g)|, |g|)`` on [0, pi] (at :data:`PHI_CHECK`): the fixed-point residual."""
+    g_old, g_new = g(PHI_CHECK), g_next(PHI_CHECK)
+    scale = max(float(np.max(np.abs(g_new))), float(np.max(np.abs(g_old))))
+    return float(np.max(np.abs(g_new - g_old)) / scale) if scale > 0 else 0.0
 
 
 def iterate(params: ModelParams, settings: TravelingSettings | None = None,
@@ -248,7 +167,7 @@ def iterate(params: ModelParams, settings: TravelingSettings | None = None,
         t0 = time.perf_counter()
         try:
             shape = solve_shape(g, params, n=st.n)
-            h = st.mesh_size or st.side_factor * _diameter(shape) / st.m
+            h = st.mesh_size_for(shape)
             if fs is None:
                 fs = FieldSolver(params, h, degree=st.degree, curved=st.curved, mesher=st.mesher)
             fs.mesh_size = h
@@ -268,9 +187,7 @@ def iterate(params: ModelParams, settings: TravelingSettings | None = None,
         if not params.solves_b:
             # without the flux term in V_n, |grad b| does not move the boundary: T(g) = 0
             g_next, shift = CosineSeries([0.0]), 0.0
-        g_old, g_new = g(PHI_CHECK), g_next(PHI_CHECK)
-        scale = max(float(np.max(np.abs(g_new))), float(np.max(np.abs(g_old))))
-        res = float(np.max(np.abs(g_new - g_old)) / scale) if scale > 0 else 0.0
+        res = fixed_point_residual(g, g_next)
         ds0 = abs(shape.s0 / prev_shape.s0 - 1.0) if prev_shape else math.nan
         dk = abs(shape.k / prev_shape.k - 1.0) if prev_shape else math.nan
         rec = {

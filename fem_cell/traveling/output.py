@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from dolfinx import fem
 
 from ..fe import dolfinx_compat as compat
 from ..io import versions, write_polyline_vtu, write_summary
@@ -48,8 +49,6 @@ def write_b(out_dir: Path, result: TravelingResult) -> Path:
 
 def _vertex_values(result: TravelingResult):
     """Triangulation of the mesh vertices and b there (P1 interpolant) for plotting."""
-    from dolfinx import fem
-
     b = result.field.b
     msh = b.function_space.mesh
     V1 = compat.function_space(msh, "Lagrange", 1)
@@ -62,7 +61,7 @@ def _vertex_values(result: TravelingResult):
 
 def plot_b(out_dir: Path, result: TravelingResult) -> list[Path]:
     """The paper's figures 4 (contours of b) and 5 (surface of b)."""
-    import matplotlib
+    import matplotlib  # only for the figures: a heavy import that the numerics never need
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -99,7 +98,7 @@ def plot_b(out_dir: Path, result: TravelingResult) -> list[Path]:
 
 def plot_flux(out_dir: Path, result: TravelingResult) -> Path:
     """Raw boundary flux against the normal angle, its fit T(g) and the last input g."""
-    import matplotlib
+    import matplotlib  # only for the figures: a heavy import that the numerics never need
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

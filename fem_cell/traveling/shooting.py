@@ -40,6 +40,7 @@ from scipy.optimize import root
 
 from ..errors import SolverFailure
 from ..model import ModelParams, protrusion_coefficients, traveling_domain_problem
+from ..schema import default
 
 __all__ = ["TravelingShape", "circle_solution", "quadrature_guess", "solve_shape", "even_extension"]
 
@@ -90,6 +91,11 @@ class TravelingShape:
     @property
     def perimeter(self) -> float:
         return 2.0 * self.s0
+
+    @property
+    def diameter(self) -> float:
+        """The larger side of the boundary's bounding box."""
+        return float(np.ptp(self.polygon, axis=0).max())
 
 
 def even_extension(g: GFunc) -> GFunc:
@@ -206,7 +212,7 @@ def _shoot(params: ModelParams, g: GFunc, s0: float, k: float, rtol: float, atol
 def solve_shape(
     g: GFunc,
     params: ModelParams,
-    n: int = 2000,
+    n: int = default("traveling.n"),
     *,
     rtol: float = 1e-11,
     atol: float = 1e-13,

@@ -28,10 +28,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..fe.stepper import FEStepper
 from ..model import ModelParams
+from ..scene import scene_from_dict
 from ..shapes import polygon_centroid, write_polygon_file
 from .fieldstep import arclength_boundary
+from .fixedpoint import iterate
+from .fixedpoint_map import FixedPointMap
+from .moving_frame import MovingFrameProblem
+from .newton import start_point
+from .settings import TravelingSettings
 from .shooting import TravelingShape
+from .stability import spectrum, traveling_spectrum
 
 __all__ = ["perturbed_polygon", "radius_modes", "fe_run", "decay_rate", "verify_mode", "main"]
 
@@ -73,9 +81,6 @@ def fe_run(polygon: NDArray[np.float64], params: ModelParams, T: float, dt: floa
            mesh_size: float, nmax: int = 8, workdir: Path | None = None, **fe: Any) -> dict[str, NDArray]:
     """The FE solver from ``polygon`` (a following grid around the origin) to ``T`` with steps ``dt``;
     the radius modes after every step."""
-    from ..fe.stepper import FEStepper
-    from ..scene import scene_from_dict
-
     workdir = Path(workdir or tempfile.mkdtemp(prefix="fem_cell_stab_"))
     path = write_polygon_file(workdir / f"start_{id(polygon)}.txt", polygon)
     ext = 1.2
@@ -138,16 +143,12 @@ def mesh_convergence(sizes: list[float], params: ModelParams | None = None,
                      keys=((0, "even"), (2, "even"), (2, "odd"), (3, "even"), (4, "even"), (8, "even"))) -> str:
     """The leading eigenvalues against the mesh size (the base state: the fixed point of T at the same size);
     a markdown table with the successive differences and observed orders, and the translations."""
-    from .continuation import CosineMap, start_point
-    from .fixedpoint import TravelingSettings
-    from .stability import MovingFrameProblem, spectrum
-
     params = params or ModelParams()
     rows = []
     for h in sizes:
         t0 = time.perf_counter()
         # the base: the fixed point of T_h on the mesh of the linearised problem (same boundary vertices)
-        tmap = CosineMap(params, TravelingSettings(mode="fixed-point", mesh_size=h, n=2000))
+        tmap = FixedPointMap(params, TravelingSettings(mode="fixed-point", mesh_size=h, n=2000))
         base = start_point(tmap, tol=1e-11)
         pr = MovingFrameProblem(params, base.shape, h)
         assert pr.M == tmap.fs.segments
@@ -174,9 +175,6 @@ def mesh_convergence(sizes: list[float], params: ModelParams | None = None,
 
 
 def main(argv: list[str] | None = None) -> None:
-    from .fixedpoint import TravelingSettings, iterate
-    from .stability import traveling_spectrum
-
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--modes", type=int, nargs="+", default=[2, 3])
     p.add_argument("--parity", choices=["even", "odd"], default="even")
