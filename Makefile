@@ -1,20 +1,37 @@
 # fem_cell: the two commands of the README, and a few helpers.
 #   make demo   -- the circle scene, default method; writes out_demo/, its PNGs and crawl.gif
-#   make test   -- the test suite (the default tier, < 10 min on 2 cores)
-# and the other DOLFINx versions:
-#   make test-dolfinx-current -- the default tier on DOLFINx 0.11 (PyPI wheel, Python >= 3.12 venv)
+#   make test   -- the test suite (the default tier, on every core: pytest-xdist)
+# Each first sets up whatever is missing, by one of two install routes (docs/install.md):
+#   ROUTE=debian -- Debian 12's python3-dolfinx 0.5.2 (apt, root) and the venv .venv (.ci/setup.sh);
+#   ROUTE=wheel  -- no root: a Python >= 3.12 venv $(VENV_CURRENT) with DOLFINx 0.11 from the PyPI wheel,
+#                   pinned by constraints-wheel.txt (.ci/setup_current.sh).
+# Without ROUTE, .ci/route.sh picks: debian where python3-dolfinx is installed or apt can install it as
+# root, else wheel. Set-up is idempotent (a second or two when everything is in place) and ends with
+# `fem-cell warmup --if-needed`, which compiles the numba kernels and FE forms once.
+# Also:
+#   make test-slow            -- the long verification tier
+#   make test-dolfinx-current -- the default tier on the wheel route's DOLFINx 0.11, whatever ROUTE is
 #   make test-debian13        -- the FE tier on Debian 13's DOLFINx 0.9, in a debootstrap chroot (root)
-# Each first runs .ci/setup.sh, which installs whatever is missing and is a
-# no-op (a second or two) when everything is in place.
 VENV   ?= .venv
+VENV_CURRENT ?= .venv-dolfinx-current
+export VENV_CURRENT
+ROUTE  ?= $(shell bash .ci/route.sh)
+ifeq ($(ROUTE),debian)
 BIN    := $(VENV)/bin
+SETUP  := bash .ci/setup.sh
+else ifeq ($(ROUTE),wheel)
+BIN    := $(VENV_CURRENT)/bin
+SETUP  := bash .ci/setup_current.sh
+else
+$(error ROUTE=$(ROUTE): the install route is debian (apt, root) or wheel (Python >= 3.12, no root))
+endif
 PYTEST_ARGS ?=
 
 .PHONY: setup demo test test-slow test-dolfinx-current test-debian13 bench bench-versions studies docs docs-soak \
 	docs-bench FORCE clean
 
 setup:
-	@bash .ci/setup.sh
+	@$(SETUP)
 
 # The default method of `make demo` (FE; DEMO_METHOD=fd runs the paper's FD reference).
 DEMO_METHOD ?= fe
@@ -22,20 +39,16 @@ DEMO_METHOD ?= fe
 demo: setup
 	$(BIN)/fem-cell run demos/scenes/circle.toml --method $(DEMO_METHOD) --out out_demo --set output.view=true
 
+# pytest from the venv's script: on the wheel route the installed package, not this tree, is imported.
 test: setup
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	@$(BIN)/python -c "import fem_cell.fe.dolfinx_compat as c, fem_cell; print('make test: route $(ROUTE), DOLFINx', c.dolfinx.__version__, 'fem_cell from', fem_cell.__file__)"
+	$(BIN)/pytest $(PYTEST_ARGS)
 
 test-slow: setup
-	$(BIN)/python -m pytest -m slow $(PYTEST_ARGS)
+	$(BIN)/pytest -m slow $(PYTEST_ARGS)
 
-# DOLFINx 0.11 from the PyPI wheel, fem_cell installed (not editable) into a Python >= 3.12 venv; pytest
-# runs from its script so that the installed package, not this tree, is imported.
-VENV_CURRENT ?= .venv-dolfinx-current
-export VENV_CURRENT
 test-dolfinx-current:
-	@bash .ci/setup_current.sh
-	@$(VENV_CURRENT)/bin/python -c "import fem_cell.fe.dolfinx_compat as c, fem_cell; print('test-dolfinx-current: DOLFINx', c.dolfinx.__version__, 'fem_cell from', fem_cell.__file__)"
-	$(VENV_CURRENT)/bin/pytest $(PYTEST_ARGS)
+	@$(MAKE) --no-print-directory test ROUTE=wheel
 
 # Debian 13's python3-dolfinx 0.9 in a trixie chroot (needs root; about 1.5 GB in /var/tmp/fem_cell-debian13).
 test-debian13:

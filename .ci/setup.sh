@@ -3,7 +3,8 @@
 #   1. Debian's DOLFINx 0.5.2 stack (python3-dolfinx, its petsc4py/mpi4py/numpy/scipy, numba);
 #   2. a venv that sees those Debian packages (--system-site-packages);
 #   3. fem_cell installed editable with its test and demo extras, pinned by
-#      constraints.txt so pip never replaces a package DOLFINx was built against.
+#      constraints.txt so pip never replaces a package DOLFINx was built against;
+#   4. `fem-cell warmup --if-needed`: the kernels and forms compiled into the cache folder.
 # Idempotent: every step checks first and is skipped when already done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -42,3 +43,4 @@ print(f"setup: DOLFINx {dolfinx.__version__}, numpy {numpy.__version__}, ok")
 PY
     touch "$stamp"
 fi
+"$VENV/bin/fem-cell" warmup --if-needed

@@ -9,6 +9,7 @@
     fem-cell study NAME SCENE [--quick] [--out DIR]
     fem-cell view DIR [--no-gif] [--fps N]            draw DIR/cell.png and DIR/crawl.gif (pyvista)
     fem-cell sweep SWEEP.toml --out DIR [--engine local|mpi] [--workers N]
+    fem-cell warmup [--list] [--if-needed]            compile and cache every kernel of the default runs
 
 Exit codes: 0 success, 2 bad input (scene, options, a damaged checkpoint,
 started under ``mpirun -n N``), 3 a run stopped (blow-up, Newton failure,
@@ -203,6 +204,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0 if report is None or report.all_ok else 3
 
 
+def cmd_warmup(args: argparse.Namespace) -> int:
+    from .warmup import needed, warmup
+
+    if args.if_needed:
+        why = needed()
+        if why is None:
+            from . import _runtime
+
+            print(f"fem-cell warmup: the kernels and forms in {_runtime.cache_root()} are up to date")
+            return 0
+        print(f"fem-cell warmup: {why}")
+    warmup(verbose=args.list)
+    return 0
+
+
 def _add_scene_args(p: argparse.ArgumentParser, optional: bool = False) -> None:
     if optional:
         p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: the paper's settings)")
@@ -277,6 +293,16 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--workers", type=int, default=None, metavar="N",
                    help="points at once: on this host (local; default: the cores) or per rank (mpi; default 1)")
     w.set_defaults(func=cmd_sweep)
+
+    u = sub.add_parser("warmup", help="compile and cache the numba kernels and FE forms of the default runs",
+                       formatter_class=fmt, description="Run a few coarse steps of each default path (FD, FE "
+                       "moving and remeshed, the traveling domain) so that every kernel and form they use is "
+                       "compiled into the cache folder; the first real run then compiles nothing. "
+                       "`make demo` and `make test` run it once after the install.")
+    u.add_argument("--list", action="store_true", help="list each kernel compiled, with its compile time")
+    u.add_argument("--if-needed", action="store_true",
+                   help="only when the caches are older than the package or from another numba/FFCx version")
+    u.set_defaults(func=cmd_warmup)
     return p
 
 
