@@ -26,6 +26,8 @@ else
 $(error ROUTE=$(ROUTE): the install route is debian (apt, root) or wheel (Python >= 3.12, no root))
 endif
 PYTEST_ARGS ?=
+# pytest-xdist workers of `make test` (auto: one per core; 0: in this process)
+TEST_JOBS ?= auto
 
 .PHONY: setup demo test test-slow test-dolfinx-current test-debian13 bench bench-versions studies docs docs-soak \
 	docs-bench FORCE clean
@@ -42,10 +44,10 @@ demo: setup
 # pytest from the venv's script: on the wheel route the installed package, not this tree, is imported.
 test: setup
 	@$(BIN)/python -c "import fem_cell.fe.dolfinx_compat as c, fem_cell; print('make test: route $(ROUTE), DOLFINx', c.dolfinx.__version__, 'fem_cell from', fem_cell.__file__)"
-	$(BIN)/pytest $(PYTEST_ARGS)
+	$(BIN)/pytest -n $(TEST_JOBS) $(PYTEST_ARGS)
 
 test-slow: setup
-	$(BIN)/pytest -m slow $(PYTEST_ARGS)
+	$(BIN)/pytest -n $(TEST_JOBS) -m slow $(PYTEST_ARGS)
 
 test-dolfinx-current:
 	@$(MAKE) --no-print-directory test ROUTE=wheel

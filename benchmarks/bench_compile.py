@@ -9,7 +9,8 @@ Each variant is a fresh process with an empty cache folder that changes every
 everything by the steps of ``fem-cell warmup`` (CPU seconds of numba's compile
 events, by :class:`fem_cell.compile_meter.CompileMeter`), then times steps of
 the circle at the paper's grid (h = 1/30): FE (the default method) and FD,
-milliseconds per step, the fastest of 3 blocks. The variants run interleaved,
+CPU milliseconds per step (this process's CPU time: other processes on
+the machine inflate it less than the wall time), the fastest of 3 blocks. The variants run interleaved,
 ``--rounds`` times, and the tables give each one's median; the step times
 are also given as the ratio to ``as-is`` (the decorations in the code).
 
@@ -74,10 +75,10 @@ def _step_ms(method: str, steps: int) -> float:
     st.advance(dt)  # anything left to compile or allocate
     best = float("inf")
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(steps):
             st.advance(dt)
-        best = min(best, (time.perf_counter() - t0) / steps)
+        best = min(best, (time.process_time() - t0) / steps)
     return 1e3 * best
 
 
@@ -114,8 +115,9 @@ def main() -> None:
     for r in range(args.rounds):
         for v in args.variants:
             with tempfile.TemporaryDirectory(prefix="bench_compile-") as cache:
-                env = dict(os.environ, FEM_CELL_CACHE=cache, **VARIANTS[v][1])
-                env.pop("NUMBA_CACHE_DIR", None)
+                # NUMBA_CACHE_DIR explicitly: the child imports numba (to change njit) before fem_cell sets it
+                env = dict(os.environ, FEM_CELL_CACHE=cache, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
+                           **VARIANTS[v][1])
                 out = subprocess.run([sys.executable, __file__, "--child", v, "--fe-steps", str(args.fe_steps),
                                       "--fd-steps", str(args.fd_steps)], env=env, check=True,
                                      capture_output=True, text=True).stdout

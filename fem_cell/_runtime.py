@@ -112,10 +112,11 @@ def _check_numba_cache() -> None:
         old = stamp.read_text().strip() if stamp.is_file() else None
         if old == version:
             return
-        stale = [p for p in folder.rglob(f"*.{tag}.nb[ci]")] if folder.is_dir() else []
+        stale = [*folder.rglob(f"*.{tag}.nbi"), *folder.rglob(f"*.{tag}.*.nbc")] if folder.is_dir() else []
         if stale and old is not None:
-            sys.stderr.write(f"fem_cell: the kernel cache {folder} was built by numba {old}; rebuilding it for "
-                             f"numba {version} (`fem-cell warmup` compiles every kernel now)\n")
+            sys.stderr.write(f"fem_cell: the kernel cache {folder} was built by numba {old}; emptied for numba "
+                             f"{version}, whose first run compiles every kernel again (`fem-cell warmup` does it "
+                             "ahead)\n")
             for p in stale:
                 p.unlink(missing_ok=True)
         folder.mkdir(parents=True, exist_ok=True)

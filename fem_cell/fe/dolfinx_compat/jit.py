@@ -46,5 +46,6 @@ def quiet_build():
 
 
 def jit_options() -> dict[str, Any]:
-    """JIT options: the project's cache folder."""
-    return {"cache_dir": str(_runtime.cache_dir())}
+    """JIT options: the project's cache folder, and how long a process waits for another one (e.g. a second
+    pytest-xdist worker) that is compiling the same form (FFCx's default, 10 s, is short on a loaded machine)."""
+    return {"cache_dir": str(_runtime.cache_dir()), "timeout": 600}
