@@ -48,6 +48,18 @@ VARIANTS: dict[str, tuple[dict, dict, tuple[str, ...]]] = {
 }
 
 
+def variant(name: str) -> tuple[dict, dict, tuple[str, ...]]:
+    """The options, environment and removed options of ``name``: one of :data:`VARIANTS` or several joined by
+    ``+`` (e.g. ``no-inline+opt2``)."""
+    opts: dict = {}
+    env: dict = {}
+    drop: tuple[str, ...] = ()
+    for part in name.split("+"):
+        o, e, d = VARIANTS[part]
+        opts, env, drop = {**opts, **o}, {**env, **e}, drop + d
+    return opts, env, drop
+
+
 def _patch_njit(set_opts: dict, drop: tuple[str, ...]) -> None:
     """Replace ``numba.njit`` before fem_cell imports it (its modules do ``from numba import njit``)."""
     import numba
@@ -83,7 +95,7 @@ def _step_ms(method: str, steps: int) -> float:
 
 
 def child(name: str, fe_steps: int, fd_steps: int) -> None:
-    set_opts, _env, drop = VARIANTS[name]
+    set_opts, _env, drop = variant(name)
     _patch_njit(set_opts, drop)
     import fem_cell  # noqa: F401
     from fem_cell.compile_meter import CompileMeter
@@ -100,7 +112,8 @@ def child(name: str, fe_steps: int, fd_steps: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=list(VARIANTS))
+    ap.add_argument("--variants", nargs="+", default=list(VARIANTS),
+                    help=f"of {', '.join(VARIANTS)}, or several joined by + (default: each alone)")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--top", type=int, default=15, help="kernels listed (the costliest under as-is)")
     ap.add_argument("--fe-steps", type=int, default=10)
@@ -108,6 +121,9 @@ def main() -> None:
     ap.add_argument("--json", help="also write every round's results to this file")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    for v in args.variants:
+        if not all(part in VARIANTS for part in v.split("+")):
+            ap.error(f"unknown variant {v!r}; the variants are {', '.join(VARIANTS)}, or several joined by +")
     if args.child:
         child(args.child, args.fe_steps, args.fd_steps)
         return
@@ -117,7 +133,7 @@ def main() -> None:
             with tempfile.TemporaryDirectory(prefix="bench_compile-") as cache:
                 # NUMBA_CACHE_DIR explicitly: the child imports numba (to change njit) before fem_cell sets it
                 env = dict(os.environ, FEM_CELL_CACHE=cache, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
-                           **VARIANTS[v][1])
+                           **variant(v)[1])
                 out = subprocess.run([sys.executable, __file__, "--child", v, "--fe-steps", str(args.fe_steps),
                                       "--fd-steps", str(args.fd_steps)], env=env, check=True,
                                      capture_output=True, text=True).stdout

@@ -59,7 +59,7 @@ def stable_dt_limit(h: float, b0: float, diffusion_factor: float = 1.0) -> float
     return h * h / (4.0 * diffusion_factor * b0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ghost(bij: float, pij: float, pnb: float, b0: float, theta_min: float, mode: int) -> float:
     """Value at an outside neighbour (``pnb >= 0``) of the inside node ``ij`` (``pij < 0``)."""
     if mode == 2:

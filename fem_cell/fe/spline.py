@@ -111,7 +111,7 @@ def _coefficients(x, y):  # pragma: no cover - compiled
     return c
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _locate(x, s):  # pragma: no cover - compiled
     """The piece ``i`` of ``s`` wrapped into the period, and ``s``'s offset ``dx`` in it."""
     n = x.shape[0] - 1
@@ -122,7 +122,7 @@ def _locate(x, s):  # pragma: no cover - compiled
     return i, t - x[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _horner(c, i, j, dx, nu):  # pragma: no cover - compiled
     """Derivative ``nu`` of component ``j`` of piece ``i`` at offset ``dx`` (Horner)."""
     k = c.shape[0]

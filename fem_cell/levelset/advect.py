@@ -38,7 +38,7 @@ __all__ = ["eno2_rhs", "advect_eno2", "normal_rhs", "advect_normal", "godunov_no
 SCHEMES = ("eno2", "weno5")
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _M(a, b):  # (3.2): the argument of smaller modulus
     return a if abs(a) < abs(b) else b
 
@@ -89,7 +89,7 @@ def _eno2_rhs(psi, u1, u2, h, out):  # pragma: no cover - compiled
             gm = gp
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _hamiltonian(a, b, c, d, s):  # pragma: no cover - compiled
     """Godunov's |grad psi| from the one-sided x (a = D-, b = D+) and y (c, d) differences, upwinded by sign(s)."""
     if s >= 0.0:
@@ -101,7 +101,7 @@ def _hamiltonian(a, b, c, d, s):  # pragma: no cover - compiled
     return math.sqrt(gx + gy)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _eno2_differences(psi, i, j, im, ip, im2, ip2, jm, jp, jm2, jp2, h):  # pragma: no cover - compiled
     """The ENO2 one-sided differences at node ``(i, j)``: backward and forward in x, backward and forward
     in y (``im, ip, im2, ip2, jm, ...``: the neighbours' indices, clamped at the edge)."""
@@ -142,7 +142,7 @@ def _godunov(psi, s, h, out, moving):  # pragma: no cover - compiled
             out[i, j] = _hamiltonian(a, b, cc, d, s[i, j])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _weno5(v1, v2, v3, v4, v5):  # pragma: no cover - compiled
     """WENO5 value of a one-sided derivative from five consecutive differences (upwind first)."""
     s1 = 13.0 / 12.0 * (v1 - 2.0 * v2 + v3) ** 2 + 0.25 * (v1 - 4.0 * v2 + 3.0 * v3) ** 2

@@ -95,7 +95,7 @@ def _clean(p, tol):  # pragma: no cover - compiled
     return out[:k].copy()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _fraction(a, b, level):  # pragma: no cover - compiled
     """Where the linear interpolant from ``a`` to ``b`` crosses ``level`` (0 when ``a == b``)."""
     return 0.0 if b == a else (level - a) / (b - a)

@@ -75,7 +75,7 @@ def laplacian_matrix(grid: Grid) -> sp.csr_matrix:
     return (sp.kron(Dx, sp.identity(grid.ny)) + sp.kron(sp.identity(grid.nx), Dy)).tocsr()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _store_numerator(out, g2, i, j, px, py, pxx, pyy, pxy):  # pragma: no cover - compiled
     """``kappa |grad psi|^3`` into ``out[i, j]`` and ``|grad psi|^2`` into ``g2[i, j]`` (returned) from
     psi's derivatives at the node."""
@@ -85,7 +85,7 @@ def _store_numerator(out, g2, i, j, px, py, pxx, pyy, pxy):  # pragma: no cover 
     return q
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _divide_by_grad2(out, g2, total):  # pragma: no cover - compiled
     """``out / |grad psi|^2`` in place, 0 where ``|grad psi|^2`` is below 1e-12 of its mean over the array
     (``total`` its sum): ``|grad psi| ~ 0`` only where psi is flat (clamped) or at isolated medial-axis nodes."""

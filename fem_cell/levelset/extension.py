@@ -89,7 +89,7 @@ def _as_polygons(points, values) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     return np.concatenate(pts), np.concatenate(vals), np.concatenate(prv), np.concatenate(nxt)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _advance(sorted_, v, j):  # pragma: no cover - compiled
     """``np.searchsorted(sorted_, v)`` (side left) by a walk from ``j``: cheap when ``v`` moved little."""
     n = sorted_.shape[0]
@@ -100,7 +100,7 @@ def _advance(sorted_, v, j):  # pragma: no cover - compiled
     return j
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _nearest(qx, qy, k, j0, j1, pts, xs, ys, order, yx, yy, yposx):  # pragma: no cover - compiled
     """The nearest vertex to ``(qx, qy)``: the x-sorted sweep from ``j0 = searchsorted(xs, qx)``, starting
     from the bound of vertex ``k``; on ties the vertex that sweep meets first (``k`` itself if it ties).
@@ -154,7 +154,7 @@ def _nearest(qx, qy, k, j0, j1, pts, xs, ys, order, yx, yy, yposx):  # pragma: n
     return order[jb] if jb >= 0 else k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _edge_value(qx, qy, k, pts, vals, prv, nxt, cubic):  # pragma: no cover - compiled
     """The value at the closest point to ``(qx, qy)`` on the nearer of the two edges at vertex ``k``: linear
     along it, or (``cubic``) the Lagrange cubic in chord length through its two vertices and their outer

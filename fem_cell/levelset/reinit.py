@@ -226,7 +226,7 @@ def interface_displacement(psi_before: NDArray[np.float64], psi_after: NDArray[n
 # --- second-order subcell scheme (du Chene, Min & Gibou 2008) ---------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _minmod(a, b):
     if a * b <= 0.0:
         return 0.0
