@@ -44,10 +44,10 @@ demo: setup
 # pytest from the venv's script: on the wheel route the installed package, not this tree, is imported.
 test: setup
 	@$(BIN)/python -c "import fem_cell.fe.dolfinx_compat as c, fem_cell; print('make test: route $(ROUTE), DOLFINx', c.dolfinx.__version__, 'fem_cell from', fem_cell.__file__)"
-	$(BIN)/pytest -n $(TEST_JOBS) $(PYTEST_ARGS)
+	$(BIN)/pytest -n $(TEST_JOBS) --dist worksteal $(PYTEST_ARGS)
 
 test-slow: setup
-	$(BIN)/pytest -n $(TEST_JOBS) -m slow $(PYTEST_ARGS)
+	$(BIN)/pytest -n $(TEST_JOBS) --dist worksteal -m slow $(PYTEST_ARGS)
 
 test-dolfinx-current:
 	@$(MAKE) --no-print-directory test ROUTE=wheel

@@ -25,7 +25,8 @@ its own empty folder. Each time is split into
 
 ``check`` has no solver: its set-up is the whole command. Wall seconds, one
 row per round; other processes on the machine lengthen them (the header line of
-``docs/bench/bench_startup.md`` gives the load).
+``docs/bench/bench_startup.md`` gives the load), less so the ``CPU`` column: the
+CPU seconds of the command's process and its children (the C compiler of FFCx).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ _T0 = time.perf_counter()
 import argparse  # noqa: E402
 import json  # noqa: E402
 import os  # noqa: E402
+import resource  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -119,30 +121,35 @@ def child(case: str, out: Path) -> dict[str, float]:
 
 
 # -- the parent --------------------------------------------------------------------------------------------------
-def _spawn(args: list[str], cache: Path) -> tuple[float, str]:
+def _cpu_children() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _spawn(args: list[str], cache: Path) -> tuple[float, float, str]:
     env = dict(os.environ, FEM_CELL_CACHE=str(cache))
     env.pop("NUMBA_CACHE_DIR", None)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), _cpu_children()
     r = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True)
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, _cpu_children() - c
     if r.returncode != 0:
         raise SystemExit(f"bench_startup: {' '.join(args)} failed:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}")
-    return wall, r.stdout
+    return wall, cpu, r.stdout
 
 
 def measure(case: str, cache: Path) -> dict[str, float]:
     with tempfile.TemporaryDirectory(prefix="bench_startup-out-") as out:
-        wall, stdout = _spawn([__file__, "--child", case, "--out", out], cache)
+        wall, cpu, stdout = _spawn([__file__, "--child", case, "--out", out], cache)
     res = json.loads(stdout.strip().splitlines()[-1])
-    res["wall"] = wall
+    res["wall"], res["cpu"] = wall, cpu
     res["imports"] += wall - res["internal"]  # the interpreter's own start
     return res
 
 
 def warmup(cache: Path) -> dict[str, float]:
-    wall, stdout = _spawn(["-m", "fem_cell.cli", "warmup"], cache)
+    wall, cpu, stdout = _spawn(["-m", "fem_cell.cli", "warmup"], cache)
     last = stdout.strip().splitlines()[-1]
-    return {"wall": wall, "line": last}
+    return {"wall": wall, "cpu": cpu, "line": last}
 
 
 def main() -> None:
@@ -173,15 +180,16 @@ def main() -> None:
     print(f"Wall seconds of each command in a fresh process (circle scene, T = {T_END} for run and point), "
           f"{args.rounds} round(s)")
     print()
-    print("| command | caches | wall | imports | set-up | compile | solve | kernels compiled | forms built |")
-    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| command | caches | wall | CPU | imports | set-up | compile | solve | kernels compiled | forms built |")
+    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     order = {"cold": 0, "after warmup": 1, "warm": 2}
     for case, state, r in sorted(rows, key=lambda x: (CASES.index(x[0]), order[x[1]])):
-        print(f"| {case} | {state} | {r['wall']:.1f} | {r['imports']:.1f} | {r['setup']:.1f} | {r['compile']:.1f} | "
+        print(f"| {case} | {state} | {r['wall']:.1f} | {r['cpu']:.1f} | {r['imports']:.1f} | {r['setup']:.1f} | {r['compile']:.1f} | "
               f"{r['solve']:.1f} | {r['kernels']} | {r['forms']} |")
     print()
     for w in warmups:
-        print(f"`fem-cell warmup` on an empty cache folder: {w['wall']:.1f} s wall ({w['line']})")
+        print(f"`fem-cell warmup` on an empty cache folder: {w['wall']:.1f} s wall, {w['cpu']:.1f} CPU s of its "
+              f"processes ({w['line']})")
 
 
 if __name__ == "__main__":

@@ -215,7 +215,9 @@ def cmd_warmup(args: argparse.Namespace) -> int:
             print(f"fem-cell warmup: the kernels and forms in {_runtime.cache_root()} are up to date")
             return 0
         print(f"fem-cell warmup: {why}")
-    warmup(verbose=args.list)
+    if args.jobs is not None and args.jobs not in (1, 2):
+        raise SceneError(f"fem-cell warmup --jobs {args.jobs}: must be 1 or 2")
+    warmup(verbose=args.list, jobs=args.jobs)
     return 0
 
 
@@ -300,6 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "compiled into the cache folder; the first real run then compiles nothing. "
                        "`make demo` and `make test` run it once after the install.")
     u.add_argument("--list", action="store_true", help="list each kernel compiled, with its compile time")
+    u.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="1: one process; 2: FD and FE in two processes at once (default: 2 on 2 cores or more)")
     u.add_argument("--if-needed", action="store_true",
                    help="only when the caches are older than the package or from another numba/FFCx version")
     u.set_defaults(func=cmd_warmup)

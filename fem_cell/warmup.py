@@ -30,7 +30,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, TextIO
+from typing import Callable
 
 from .compile_meter import CompileMeter
 
@@ -136,49 +136,86 @@ def needed() -> str | None:
     return None
 
 
-def warmup(out: TextIO = sys.stdout, verbose: bool = False) -> CompileMeter:
-    """Run :data:`STEPS`, printing one line per step (and, with ``verbose``, each kernel compiled).
-
-    Returns
-    -------
-    CompileMeter
-        The compile times of the whole warm-up.
-    """
+def _run_steps(indices: list[int], verbose: bool, parallel: bool) -> dict:
+    """Run the steps ``indices`` of :data:`STEPS` in this process, printing a line for each; their meter totals."""
     import importlib.util
 
-    from . import _runtime
-
     has_fenics = importlib.util.find_spec("dolfinx") is not None
-    print(f"fem-cell warmup: compiling the kernels and forms of the default runs into {_runtime.cache_root()}",
-          file=out, flush=True)
-    total = CompileMeter()
-    t_all = time.perf_counter()
-    for i, step in enumerate(STEPS, 1):
-        head = f"  [{i}/{len(STEPS)}] {step.label}"
+    total: dict = {"numba_s": 0.0, "ffcx_s": 0.0, "ffcx_builds": 0, "compiled": 0}
+    for i in indices:
+        step = STEPS[i]
+        head = f"  [{i + 1}/{len(STEPS)}] {step.label}"
         if step.fenics and not has_fenics:
-            print(f"{head}: skipped (no DOLFINx)", file=out, flush=True)
+            print(f"{head}: skipped (no DOLFINx)", flush=True)
             continue
-        print(f"{head} ...", end="", file=out, flush=True)
+        if not parallel:  # one process: the line is begun before the step and ended after it
+            print(f"{head} ...", end="", flush=True)
         t0 = time.perf_counter()
         with CompileMeter() as meter:
             step.run()
         wall = time.perf_counter() - t0
         forms = f", {meter.ffcx_builds} forms built in {meter.ffcx_s:.1f} s" if meter.ffcx_builds else ""
-        print(f" {meter.compiled} kernels compiled in {meter.numba_s:.1f} s{forms} ({wall:.1f} s)",
-              file=out, flush=True)
+        line = f" {meter.compiled} kernels compiled in {meter.numba_s:.1f} s{forms} ({wall:.1f} s)"
         if verbose:
-            for name, sec in sorted(meter.kernels.items(), key=lambda kv: -kv[1]):
-                print(f"        {sec:6.2f} s  {name}", file=out)
-        total.numba_s += meter.numba_s
-        total.ffcx_s += meter.ffcx_s
-        total.ffcx_builds += meter.ffcx_builds
-        for name, sec in meter.kernels.items():
-            total.kernels[name] = total.kernels.get(name, 0.0) + sec
-            total.signatures[name] = total.signatures.get(name, 0) + meter.signatures[name]
+            line += "".join(f"\n        {sec:6.2f} s  {name}"
+                            for name, sec in sorted(meter.kernels.items(), key=lambda kv: -kv[1]))
+        print((f"{head} ..." if parallel else "") + line, flush=True)
+        for key in ("numba_s", "ffcx_s", "ffcx_builds", "compiled"):
+            total[key] += getattr(meter, key)
+    return total
+
+
+#: The steps in two groups of about the same compile work (FD's kernels | FE's and the traveling domain's),
+#: for two processes.
+GROUPS = ([0], [1, 2, 3])
+
+
+def default_jobs() -> int:
+    """Processes of the warm-up: 2 when this process may use 2 cores or more, else 1."""
+    import os
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return 2 if cores >= 2 else 1
+
+
+def warmup(verbose: bool = False, jobs: int | None = None) -> dict:
+    """Run :data:`STEPS`, printing one line per step (and, with ``verbose``, each kernel compiled).
+
+    Parameters
+    ----------
+    verbose : bool
+        Also list every kernel compiled, with its compile time.
+    jobs : int, optional
+        1: every step in this process; 2: the :data:`GROUPS` in two processes at once (kernels that both
+        use are compiled by both, the later write kept). Default :func:`default_jobs`.
+
+    Returns
+    -------
+    dict
+        ``numba_s``, ``ffcx_s`` (compile seconds, summed over the processes), ``ffcx_builds``, ``compiled``
+        (kernel signatures) and ``wall_s``.
+    """
+    from . import _runtime
+
+    jobs = default_jobs() if jobs is None else jobs
+    t_all = time.perf_counter()
+    how = "in this process" if jobs == 1 else "in 2 processes (FD | FE and the traveling domain)"
+    print(f"fem-cell warmup: compiling the kernels and forms of the default runs into {_runtime.cache_root()}, "
+          f"{how}", flush=True)
+    if jobs == 1:
+        totals = [_run_steps(list(range(len(STEPS))), verbose, parallel=False)]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(len(GROUPS), mp_context=multiprocessing.get_context("spawn")) as pool:
+            totals = list(pool.map(_run_steps, GROUPS, [verbose] * len(GROUPS), [True] * len(GROUPS)))
+    total = {k: sum(t[k] for t in totals) for k in totals[0]}
+    total["wall_s"] = time.perf_counter() - t_all
     try:
         stamp_path().write_text(json.dumps(_versions()) + "\n")
     except OSError as exc:  # a cache folder that cannot be written was replaced by a temporary one already
-        print(f"fem-cell warmup: warning: cannot write {stamp_path()}: {exc.strerror}", file=out)
-    print(f"fem-cell warmup: done in {time.perf_counter() - t_all:.1f} s ({total.compiled} kernels compiled, "
-          f"{total.ffcx_builds} forms built; the rest was loaded from the caches)", file=out, flush=True)
+        print(f"fem-cell warmup: warning: cannot write {stamp_path()}: {exc.strerror}")
+    print(f"fem-cell warmup: done in {total['wall_s']:.1f} s ({total['compiled']} kernels compiled, "
+          f"{total['ffcx_builds']} forms built; the rest was loaded from the caches)", flush=True)
     return total
