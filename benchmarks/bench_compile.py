@@ -17,7 +17,9 @@ are also given as the ratio to ``as-is`` (the decorations in the code).
 Variants:
 
 * ``as-is``: the decorations as they are;
-* ``no-inline``: without ``inline="always"`` (numba then calls the helpers; LLVM may still inline them);
+* ``inline``: ``inline="always"`` on the small helpers of :data:`HELPERS` (numba inlines their IR into
+  every caller before typing it; the code had them so until the measurement of this script);
+* ``no-inline``: without any ``inline="always"``;
 * ``fastmath``: ``fastmath=True`` everywhere (results change in the last bits);
 * ``error-numpy``: ``error_model="numpy"`` everywhere (no check for a division by zero);
 * ``opt2``: ``NUMBA_OPT=2`` (LLVM's -O2 instead of -O3);
@@ -36,9 +38,18 @@ import sys
 import tempfile
 import time
 
+#: The helpers the ``inline`` variant gives ``inline="always"``: module (without ``fem_cell.``) and name.
+HELPERS = {
+    "fd.ftcs": ("_ghost",), "fe.spline": ("_locate", "_horner"),
+    "levelset.advect": ("_M", "_hamiltonian", "_eno2_differences", "_weno5"), "levelset.contour": ("_fraction",),
+    "levelset.curvature_si": ("_store_numerator", "_divide_by_grad2"),
+    "levelset.extension": ("_advance", "_nearest", "_edge_value"), "levelset.reinit": ("_minmod",),
+}
+
 VARIANTS: dict[str, tuple[dict, dict, tuple[str, ...]]] = {
     # name: (options set on every @njit, environment, options removed)
     "as-is": ({}, {}, ()),
+    "inline": ({"inline": "helpers"}, {}, ()),
     "no-inline": ({}, {}, ("inline",)),
     "fastmath": ({"fastmath": True}, {}, ()),
     "error-numpy": ({"error_model": "numpy"}, {}, ()),
@@ -72,7 +83,16 @@ def _patch_njit(set_opts: dict, drop: tuple[str, ...]) -> None:
         for k in drop:
             kwargs.pop(k, None)
         kwargs.update(set_opts)
-        return original(*args, **kwargs)
+        if kwargs.get("inline") != "helpers":
+            return original(*args, **kwargs)
+        del kwargs["inline"]
+
+        def decorate(fn):
+            mod = fn.__module__.removeprefix("fem_cell.")
+            inline = {"inline": "always"} if fn.__name__ in HELPERS.get(mod, ()) else {}
+            return original(*args, **kwargs, **inline)(fn)
+
+        return decorate
 
     numba.njit = njit
 

@@ -71,8 +71,14 @@ class CompileMeter:
 
     @property
     def compiled(self) -> int:
-        """Kernel signatures compiled (not loaded from the cache)."""
+        """Signatures compiled (not loaded from the cache): fem_cell's kernels and the numba library functions
+        they call (numba compiles those, e.g. ``np.empty``, for each new type too)."""
         return sum(self.signatures.values())
+
+    @property
+    def own(self) -> int:
+        """Signatures of fem_cell's own kernels compiled."""
+        return sum(n for name, n in self.signatures.items() if not name.startswith("numba."))
 
     def __enter__(self) -> "CompileMeter":
         from numba.core import event

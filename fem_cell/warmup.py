@@ -11,7 +11,9 @@ the way a run does: it runs a few steps of each default path on a coarse grid,
 3. FE with a new mesh every step (``mesh_motion = "remesh"``: the remeshing and the transfer of b);
 4. the traveling domain (one fixed-point iteration on a coarse mesh: its forms);
 
-and reports, per step, the kernels it compiled and the seconds that took. Run
+and reports, per step, the kernels it compiled and the seconds that took. On
+two cores or more, the FD step runs in a second process beside the others (the
+two halves of the compile work; the kernels both use are compiled by both). Run
 again, every step loads from the caches and compiles nothing (a few seconds in
 all). The grids, meshes and end times of a user's run do not matter: a kernel
 is compiled per argument type, a form per element and expression.
@@ -141,7 +143,7 @@ def _run_steps(indices: list[int], verbose: bool, parallel: bool) -> dict:
     import importlib.util
 
     has_fenics = importlib.util.find_spec("dolfinx") is not None
-    total: dict = {"numba_s": 0.0, "ffcx_s": 0.0, "ffcx_builds": 0, "compiled": 0}
+    total: dict = {"numba_s": 0.0, "ffcx_s": 0.0, "ffcx_builds": 0, "compiled": 0, "own": 0}
     for i in indices:
         step = STEPS[i]
         head = f"  [{i + 1}/{len(STEPS)}] {step.label}"
@@ -155,12 +157,13 @@ def _run_steps(indices: list[int], verbose: bool, parallel: bool) -> dict:
             step.run()
         wall = time.perf_counter() - t0
         forms = f", {meter.ffcx_builds} forms built in {meter.ffcx_s:.1f} s" if meter.ffcx_builds else ""
-        line = f" {meter.compiled} kernels compiled in {meter.numba_s:.1f} s{forms} ({wall:.1f} s)"
+        line = (f" {meter.own} kernels (+{meter.compiled - meter.own} of numba's library) compiled in "
+                f"{meter.numba_s:.1f} s{forms} ({wall:.1f} s)")
         if verbose:
             line += "".join(f"\n        {sec:6.2f} s  {name}"
                             for name, sec in sorted(meter.kernels.items(), key=lambda kv: -kv[1]))
         print((f"{head} ..." if parallel else "") + line, flush=True)
-        for key in ("numba_s", "ffcx_s", "ffcx_builds", "compiled"):
+        for key in ("numba_s", "ffcx_s", "ffcx_builds", "compiled", "own"):
             total[key] += getattr(meter, key)
     return total
 
@@ -216,6 +219,6 @@ def warmup(verbose: bool = False, jobs: int | None = None) -> dict:
         stamp_path().write_text(json.dumps(_versions()) + "\n")
     except OSError as exc:  # a cache folder that cannot be written was replaced by a temporary one already
         print(f"fem-cell warmup: warning: cannot write {stamp_path()}: {exc.strerror}")
-    print(f"fem-cell warmup: done in {total['wall_s']:.1f} s ({total['compiled']} kernels compiled, "
+    print(f"fem-cell warmup: done in {total['wall_s']:.1f} s ({total['own']} kernels compiled, "
           f"{total['ffcx_builds']} forms built; the rest was loaded from the caches)", flush=True)
     return total
