@@ -158,7 +158,8 @@ def _band_box(psi, limit):  # pragma: no cover - compiled
     return i0, i1, j0, j1
 
 
-@njit(cache=True)
+# One signature for any layout: the block of psi is a strided view on a fine grid, a whole array on a coarse one.
+@njit("boolean[:, ::1](float64[:, :], float64, int64)", cache=True)
 def _dilated_band(psi, limit, r):  # pragma: no cover - compiled
     """``_dilate(np.abs(psi) < limit, r)`` without the two temporaries."""
     nx, ny = psi.shape

@@ -40,7 +40,10 @@ def _coordinate_domain(degree: int):
     el = _COORD_ELEMENTS.get(degree)
     if el is None:
         if V052:
-            el = ufl.VectorElement("Lagrange", ufl.triangle, degree)
+            # "equispaced" is what FFCx 0.5 writes into a coordinate element without a variant, in place, when
+            # it compiles a form: given from the start, a form's signature (the JIT cache's key) is the same
+            # before and after the first compile in a process, so that forms cached by another process are found
+            el = ufl.VectorElement(ufl.FiniteElement("Lagrange", ufl.triangle, degree, variant="equispaced"))
         else:
             el = basix.ufl.element("Lagrange", "triangle", degree, shape=(2,))
         _COORD_ELEMENTS[degree] = el
