@@ -42,11 +42,12 @@ def _python(code: str, env: dict | None = None, timeout: float = 900) -> subproc
 
 
 @pytest.mark.fenics
-def test_first_runs_after_warmup_compile_nothing():
-    from fem_cell.cli import main
-
-    assert main(["warmup"]) == 0  # loads what the set-up compiled; compiles what is missing
-    r = _python(FIRST_RUNS)
+def test_first_runs_after_warmup_compile_nothing(tmp_path):
+    env = _env(FEM_CELL_CACHE=str(tmp_path / "cache"))  # empty: everything compiles in the warm-up
+    r = _python("from fem_cell.cli import main; main(['warmup', '--jobs', '1'])", env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "kernels compiled" in r.stdout
+    r = _python(FIRST_RUNS, env)
     assert r.returncode == 0, r.stderr[-3000:]
     res = json.loads(r.stdout.strip().splitlines()[-1])
     assert res["control"] == 1
