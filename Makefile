@@ -89,6 +89,8 @@ docs-soak: setup
 # (its defaults) except where the defaults measure nothing. One file alone: `make docs/bench/bench_fd.md`.
 BENCHES ?= $(patsubst benchmarks/%.py,%,$(wildcard benchmarks/bench_*.py))
 BENCH_ARGS_bench_fe_coupling ?= --settled
+# the decorations that matter, each in its own process from an empty cache (about 20 min)
+BENCH_ARGS_bench_compile ?= --rounds 2 --variants as-is inline error-numpy opt2 no-vec
 docs-bench: $(patsubst %,docs/bench/%.md,$(BENCHES))
 
 docs/bench/%.md: benchmarks/%.py FORCE | setup
