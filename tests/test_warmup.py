@@ -1,4 +1,9 @@
-"""`fem-cell warmup` leaves nothing to compile for the default runs; the cache folder's bad cases are one line."""
+"""`fem-cell warmup` leaves nothing to compile for the default runs; the cache folder's bad cases are one line.
+
+The first (slow tier): a warm-up into an empty cache folder, then, in a new process, the default FE run
+(moving mesh and remeshed), the FD run and the traveling domain at the scenes' own grids, with the compile
+meter on: no kernel compiled, no form built (``benchmarks/bench_startup.py`` times the same).
+"""
 
 from __future__ import annotations
 
@@ -41,6 +46,7 @@ def _python(code: str, env: dict | None = None, timeout: float = 900) -> subproc
                           env=env or dict(os.environ), timeout=timeout)
 
 
+@pytest.mark.slow  # a warm-up from nothing: about 35 CPU seconds
 @pytest.mark.fenics
 def test_first_runs_after_warmup_compile_nothing(tmp_path):
     env = _env(FEM_CELL_CACHE=str(tmp_path / "cache"))  # empty: everything compiles in the warm-up
