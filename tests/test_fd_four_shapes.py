@@ -33,11 +33,20 @@ def final_state(shape: str) -> dict[str, float]:
     return {"area": d["area_subcell"], "perimeter": d["perimeter_contour"], "vx": (d["xa"] - x0) / (st.t - t0)}
 
 
-def test_four_shapes_approach_one_traveling_domain():
-    res = {s: final_state(s) for s in ("circle", "ellipse", "peanut", "petal")}
-    print({s: {k: round(v, 4) for k, v in r.items()} for s, r in res.items()})
-    ref = res["circle"]
-    for s, r in res.items():
-        for k in ("area", "perimeter", "vx"):
-            assert r[k] == pytest.approx(ref[k], rel=0.025), f"{s}: {k} = {r[k]:.4f}, circle {ref[k]:.4f}"
-    assert 3.0 < ref["vx"] < 4.5 and 0.4 < ref["area"] < 0.6  # it travels in +x at the paper's scale
+@pytest.fixture(scope="module")
+def circle() -> dict[str, float]:
+    return final_state("circle")
+
+
+def test_circle_travels_in_x_at_the_papers_scale(circle):
+    print({k: round(v, 4) for k, v in circle.items()})
+    assert 3.0 < circle["vx"] < 4.5 and 0.4 < circle["area"] < 0.6
+
+
+# one test per shape, so that the four runs spread over the test workers
+@pytest.mark.parametrize("shape", ["ellipse", "peanut", "petal"])
+def test_shape_approaches_the_circles_traveling_domain(shape, circle):
+    r = final_state(shape)
+    print(shape, {k: round(v, 4) for k, v in r.items()})
+    for k in ("area", "perimeter", "vx"):
+        assert r[k] == pytest.approx(circle[k], rel=0.025), f"{shape}: {k} = {r[k]:.4f}, circle {circle[k]:.4f}"
