@@ -43,7 +43,7 @@ demo: setup
 
 # pytest from the venv's script: on the wheel route the installed package, not this tree, is imported.
 test: setup
-	@$(BIN)/python -c "import fem_cell.fe.dolfinx_compat as c, fem_cell; print('make test: route $(ROUTE), DOLFINx', c.dolfinx.__version__, 'fem_cell from', fem_cell.__file__)"
+	@$(BIN)/python -P -c "import fem_cell.fe.dolfinx_compat as c, fem_cell; print('make test: route $(ROUTE), DOLFINx', c.dolfinx.__version__, 'fem_cell from', fem_cell.__file__)"
 	$(BIN)/pytest -n $(TEST_JOBS) --dist worksteal $(PYTEST_ARGS)
 
 test-slow: setup
