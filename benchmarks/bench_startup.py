@@ -18,7 +18,8 @@ run of a new user) and ``warm`` (run again). The warm-up itself is timed on
 its own empty folder. Each time is split into
 
 * ``imports``: the interpreter's start and the modules the command needs (fem_cell, numpy, DOLFINx, ...);
-* ``set-up``: the scene and the solver's initial state (``make_stepper``: the level set, the first mesh);
+* ``set-up``: the solver's initial state (``make_stepper``: the level set; the first mesh and forms are made
+  in the first step, under ``solve``);
 * ``compile``: numba's compiles and FFCx's form builds, wherever they happened (timed by
   :class:`fem_cell.compile_meter.CompileMeter`);
 * ``solve``: the rest (the time steps and the outputs).
