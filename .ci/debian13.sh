@@ -81,8 +81,8 @@ PY
 /venv/bin/python -c "import dolfinx, numpy, gmsh, sys; print(f\"test-debian13: Python {sys.version.split()[0]}, DOLFINx {dolfinx.__version__}, numpy {numpy.__version__}, gmsh {gmsh.__version__}\")"
 '
 if [ $# -gt 0 ]; then  # a command to run in /src instead of the tests (benchmarks/versions.py uses it)
-    in_root env FEM_CELL_CACHE=/var/cache/fem_cell/jit bash -c 'cd /src && exec "$@"' _ "$@"
+    in_root env FEM_CELL_CACHE=/var/cache/fem_cell bash -c 'cd /src && exec "$@"' _ "$@"
     exit $?
 fi
 echo "test-debian13: pytest $TESTS"
-in_root bash -euo pipefail -c "cd /src && FEM_CELL_CACHE=/var/cache/fem_cell/jit /venv/bin/python -m pytest -q -p no:cacheprovider $TESTS ${PYTEST_ARGS:-}"
+in_root bash -euo pipefail -c "cd /src && FEM_CELL_CACHE=/var/cache/fem_cell /venv/bin/python -m pytest -q -p no:cacheprovider $TESTS ${PYTEST_ARGS:-}"
