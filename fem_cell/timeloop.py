@@ -289,7 +289,7 @@ class _Run:
         if len(diag["t"]) == 0:
             return None
         return plot_run(self.out, diag, self.boundaries, title=f"{self.scene.source} ({self.stepper.name})",
-                        extent=self.scene.extent)
+                        extent=None if self.scene["grid.follow"] else self.scene.extent)
 
 
 def run(scene: Scene, stepper: Stepper, out_dir: str | Path, *, progress: bool | None = None,
